@@ -81,6 +81,7 @@ from predef_env.reference import Reference, make_reference
 __all__ = ["QuantizedElectromechEnv", "EnvConfig", "RewardConfig", "task_reward",
            "observation_entries", "step_info", "load_disturbance"]
 
+RENDER_MODES = ("human", "rgb_array")  # frames drawn by predef_env.rendering
 PAPER_QUANTIZER = {"rho": 0.96, "u_min": 0.99}
 _RANDOMIZED = ("J", "m", "B0", "R", "L", "R0", "M0", "L0", "K_B", "Kt")
 
@@ -159,7 +160,7 @@ class EnvConfig:
             if unknown:
                 raise ConfigError(f"unknown key(s) {unknown} for load_disturbance; allowed keys: "
                                   f"{sorted(allowed)}")
-        check_choice("render_mode", self.render_mode, (None,))
+        check_choice("render_mode", self.render_mode, (None, *RENDER_MODES))
 
 
 def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float):
@@ -217,7 +218,7 @@ def _per_state(name: str, value: Any, m: int, check=check_nonnegative) -> list[f
 class QuantizedElectromechEnv(gym.Env):
     """Gymnasium environment; keyword arguments are the fields of :class:`EnvConfig`."""
 
-    metadata = {"render_modes": [], "render_fps": 100}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}  # 1/dt at the default dt
 
     def __init__(self, config: EnvConfig | Mapping[str, Any] | None = None, **kwargs: Any):
         if isinstance(config, EnvConfig):
@@ -227,6 +228,7 @@ class QuantizedElectromechEnv(gym.Env):
             config = from_dict(EnvConfig, {**dict(config or {}), **kwargs}, "QuantizedElectromechEnv")
         self.config = cfg = config
         self.render_mode = cfg.render_mode
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / cfg.dt))}
         self._nominal_plant: StrictFeedbackPlant = make_plant(cfg.plant)
         self.plant = self._nominal_plant
         self.quantizer: Quantizer = make_quantizer(cfg.quantizer)
@@ -289,6 +291,12 @@ class QuantizedElectromechEnv(gym.Env):
         self._x = [0.0] * m
         self._k = 0
         self._q = 0.0
+        # Rendering only (never read by the dynamics): the last steps' (t, x1, e, u, q).
+        self._trace = self._renderer = self._window = None
+        if self.render_mode is not None:
+            from predef_env.rendering import WINDOW_S, TraceBuffer
+
+            self._trace = TraceBuffer(math.ceil(WINDOW_S / cfg.dt) + 2)
 
     # --- construction helpers --------------------------------------------------------------
     def _make_integrator(self, plant: StrictFeedbackPlant) -> HeldInputIntegrator:
@@ -322,6 +330,11 @@ class QuantizedElectromechEnv(gym.Env):
         self._k = 0
         self._q = 0.0
         yr = self.reference.derivatives_list(0.0, self.order)
+        if self._trace is not None:
+            self._trace.clear()
+            self._trace.append(0.0, x0[0], x0[0] - yr[0], 0.0, 0.0)
+            if self.render_mode == "human":
+                self.render()
         return self._observation(yr), self._info(yr, 0.0, False, False)
 
     def _draw_episode(self, rng: np.random.Generator, options: Mapping[str, Any]) -> list[float]:
@@ -378,6 +391,10 @@ class QuantizedElectromechEnv(gym.Env):
         reward = self._reward(e, u, t, diverged)
         truncated = self._k >= self.n_steps and not diverged
         obs = self._observation(yr, diverged)
+        if self._trace is not None:
+            self._trace.append(t, x[0], e, u, q)
+            if self.render_mode == "human":
+                self.render()
         return obs, reward, diverged, truncated, self._info(yr, u, diverged, clipped)
 
     def _advance(self, x: list[float], q: float) -> list[float]:
@@ -408,6 +425,45 @@ class QuantizedElectromechEnv(gym.Env):
     def _info(self, yr: list[float], u: float, diverged: bool, clipped: bool) -> dict[str, Any]:
         return step_info(self._k * self.dt, u, self._q, self._x[0] - yr[0], yr[0],
                          self.quantizer.switches, diverged, clipped)
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (layout in :mod:`predef_env.rendering`); reads state only.
+
+        ``"rgb_array"``: a uint8 (H, W, 3) array; ``"human"``: shows it in a window at
+        ``metadata["render_fps"]`` (also after every reset and step) and returns None.
+        Needs pygame (``pip install -e ".[render]"``; DependencyNotInstalled otherwise).
+        """
+        if self.render_mode is None:
+            gym.logger.warn("You are calling render method without specifying any render mode. "
+                            "You can specify the render_mode at initialization, e.g. gym.make("
+                            f'"{self.spec.id if self.spec else "predef_env/..."}", '
+                            'render_mode="rgb_array")')
+            return None
+        from predef_env import rendering
+
+        if self._renderer is None:
+            self._renderer = rendering.FrameRenderer(self.T, self.config.reward.band,
+                                                     self.quantizer)
+        frame = self._renderer.draw(self._trace, self._voltage(self._q))
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = rendering.HumanWindow(self.metadata["render_fps"])
+        self._window.show(frame)
+        return None
+
+    def _voltage(self, q: float) -> float | None:
+        """Armature voltage v0 (V) for Q(u) (None for a plant without one)."""
+        if isinstance(self.plant, ElectromechanicalPlant) and math.isfinite(q):
+            return self.plant.voltage_from_u(q)
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+        self._renderer = None
+        super().close()
 
     def resolved_config(self) -> dict[str, Any]:
         """The config with every default filled in (written next to results)."""
