@@ -1,7 +1,14 @@
-"""Controllers and tools for the quantized electromechanical benchmark."""
+"""Controllers and tools for the quantized electromechanical benchmark.
 
-from agents.backstepping import BacksteppingConfig, PredefinedTimeBackstepping
+Packages: :mod:`agents.control` (the paper's controller and the baselines),
+:mod:`agents.learning` (residual wrappers, Stable-Baselines3 training, trained policies),
+:mod:`agents.experiments` (rollouts, simulate, evaluate, Monte Carlo, compare, metrics,
+plots). On top: :mod:`agents.policy` (the Policy contract and the policy-spec resolver) and
+:mod:`agents.cli` (the ``predef`` command).
+"""
+
+from agents.control.backstepping import BacksteppingConfig, PredefinedTimeBackstepping
+from agents.learning.residual import ResidualActionWrapper
 from agents.policy import Policy
-from agents.residual import ResidualActionWrapper as ResidualActionWrapper  # re-export
 
-__all__ = ["BacksteppingConfig", "PredefinedTimeBackstepping", "Policy"]
+__all__ = ["BacksteppingConfig", "PredefinedTimeBackstepping", "Policy", "ResidualActionWrapper"]

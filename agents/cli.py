@@ -58,16 +58,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The modules whose subcommands ``predef`` offers (each registers through :func:`command`).
+SUBCOMMAND_MODULES = (
+    "agents.experiments.simulation",
+    "agents.experiments.evaluation",
+    "agents.learning.training",
+)
+
+
 def _load_subcommands() -> None:
-    """Import the modules that define further subcommands (they call :func:`command`)."""
+    """Import the modules of :data:`SUBCOMMAND_MODULES` (a missing one is an error)."""
     import importlib
 
-    for module in ("agents.simulation", "agents.evaluation", "agents.training"):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:  # a module not written yet
-            if exc.name != module:
-                raise
+    for module in SUBCOMMAND_MODULES:
+        importlib.import_module(module)
 
 
 def main(argv: list[str] | None = None) -> int:

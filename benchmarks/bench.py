@@ -18,7 +18,7 @@ process:
 * the two batched kernels of the vector step on their own at N = 4096
   (``HeldInputIntegrator.advance``, ``Quantizer.batch``) and their share of the step;
 * the controller's ``control_law(t, x, eta_hat)`` per call (one state, and one batched call
-  over 4096 states), if ``agents.backstepping`` is importable;
+  over 4096 states), if ``agents.control.backstepping`` is importable;
 * SB3 PPO (MlpPolicy, 1024 env-steps per rollout, device cpu, one torch thread) training
   env-steps/s on our env and on Pendulum-v1 (one env; and 8 envs: our vector env through
   ``SB3VecEnvAdapter`` against a DummyVecEnv of Pendulum-v1), and the share of training time
@@ -192,7 +192,7 @@ def ppo_vec_rate(make_venv: Callable[[], object], steps: int) -> tuple[float, fl
 def controller_rates(repeats: int, window_s: float) -> list[tuple[str, int, float]]:
     """control_law calls/s: one state, and one batched call over 4096 states (states/s)."""
     try:
-        from agents.backstepping import PredefinedTimeBackstepping
+        from agents.control.backstepping import PredefinedTimeBackstepping
     except ImportError:
         return []
     ctrl = PredefinedTimeBackstepping.from_config(ROOT / "configs" / "controller" / "paper.yaml")

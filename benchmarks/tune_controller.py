@@ -53,8 +53,8 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.backstepping import BacksteppingConfig, PredefinedTimeBackstepping  # noqa: E402
-from agents.rollout import controller_dict, load_run_config  # noqa: E402
+from agents.control.backstepping import BacksteppingConfig, PredefinedTimeBackstepping  # noqa: E402
+from agents.experiments.rollout import controller_dict, load_run_config  # noqa: E402
 from predef_env import QuantizedElectromechEnv  # noqa: E402
 
 BAND = 0.05  # rad
@@ -76,7 +76,7 @@ def start_states(n: int, seed: int, norm_range: tuple[float, float] = NORM_RANGE
     on ``eta_range`` per component, drawn in that order from default_rng(SeedSequence(seed)).
     """
     try:  # the harness's own draw, when the evaluation module is there
-        from agents.evaluation import montecarlo_start_states
+        from agents.experiments.evaluation import montecarlo_start_states
 
         return montecarlo_start_states(n, seed, m, norm_range, eta_range)
     except ImportError:

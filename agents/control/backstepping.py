@@ -18,7 +18,7 @@ chi < 0 only as this odd extension. No derivative of any nu_s is needed (Remark 
 Network inputs (Section 3 and 4, 6 centres per input on [-2, 2], width 2):
 X_1 = [x_1, y_r, y_r'] as printed (``x1_includes_eta`` appends eta^_1), and
 X_s = [x_1..x_s, y_r..y_r^(s), eta^_1..eta^_s] for s >= 2. Phi_s^T Phi_s is computed exactly
-by the tensor-grid factorisation of :mod:`agents.rbf`; the per-input factors are shared by
+by the tensor-grid factorisation of :mod:`agents.control.rbf`; the per-input factors are shared by
 all steps, so the whole law costs O(m * n_centres) exponentials.
 
 Units (DC-motor example): x_1 rad, x_2 rad/s, x_3 = I/M rad/s^2, u = v0/(M L) rad/s^3, t and
@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.rbf import RBFGrid, phi_sq_factors
+from agents.control.rbf import RBFGrid, phi_sq_factors
 from predef_env.config import (
     ConfigError,
     check_choice,
@@ -217,7 +217,7 @@ class PredefinedTimeBackstepping:
         self._k3 = tuple(self.tau1 / lam**p for lam in cfg.lam)
         self._dd = tuple(d * d for d in cfg.d)
         self._switch = tuple([True] * (m - 1) + [cfg.zeta_m_switch])
-        # Hook for variants of the same structure (agents.baselines.ClassicalBackstepping sets
+        # Hook for variants of the same structure (agents.control.baselines.ClassicalBackstepping sets
         # these with _e1, _e2, _k3, _switch): per-step gains of the two sig^(.) terms of zeta_s
         # and the rate of the linear decay of eta^_s' (here tau2 for every step).
         self._k1s = (self._k1,) * m
@@ -303,7 +303,7 @@ class PredefinedTimeBackstepping:
         exp, copysign, sqrt = math.exp, math.copysign, math.sqrt
         cs, kn = self._centres, self._kneg
 
-        def factor(v: float) -> float:  # sum_c exp(-2 (v - c)^2 / w^2), see agents.rbf
+        def factor(v: float) -> float:  # sum_c exp(-2 (v - c)^2 / w^2), see agents.control.rbf
             s = 0.0
             for c in cs:
                 dv = v - c

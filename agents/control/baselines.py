@@ -1,12 +1,12 @@
 """Controllers to compare the paper's design against, behind the same :class:`~agents.policy.Policy`.
 
 Three baselines, each built by :func:`make_baseline` from a controller YAML whose ``kind`` is
-not ``predefined_time`` (``agents.rollout.make_controller`` dispatches here):
+not ``predefined_time`` (``agents.experiments.rollout.make_controller`` dispatches here):
 
 ``kind: classical`` -- :class:`ClassicalBackstepping` (configs/controller/classical.yaml)
     The paper's adaptive neural backstepping with the predefined-time terms removed: the
     infinite-time design the paper improves on. Same virtual controls and networks as
-    :class:`~agents.backstepping.PredefinedTimeBackstepping` (it *is* that class, with the
+    :class:`~agents.control.backstepping.PredefinedTimeBackstepping` (it *is* that class, with the
     per-step coefficients of its law replaced)::
 
         chi_1 = x_1 - y_r,  chi_s = x_s - nu_{s-1}
@@ -57,12 +57,12 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from agents.backstepping import (
+from agents.control.backstepping import (
     BacksteppingConfig,
     PredefinedTimeBackstepping,
     _float_tuple,
 )
-from agents.rbf import RBFGrid
+from agents.control.rbf import RBFGrid
 from predef_env.config import (
     ConfigError,
     _as_float,
@@ -180,7 +180,7 @@ class ClassicalConfig:
     k : linear gains k_s of zeta_s = Gamma_s + k_s chi_s (1/s), length m, > 0.
     sigma : sigma-modification sigma_s of eta^_s' (Remark 6), 1/s, length m, > 0.
     a, d, lam, eta_hat0, rbf, x1_includes_eta, eta_scheme, reference : as in
-        :class:`~agents.backstepping.BacksteppingConfig` (the paper's values by default).
+        :class:`~agents.control.backstepping.BacksteppingConfig` (the paper's values by default).
     rho : quantization density (sets kappa in u), set from the environment by the rollout.
     dt : control period in s (set from the environment by the rollout).
 
@@ -242,7 +242,7 @@ class ClassicalConfig:
 class ClassicalBackstepping(PredefinedTimeBackstepping):
     """Adaptive neural backstepping with linear gains and the Remark 6 adaptive law.
 
-    A :class:`~agents.backstepping.PredefinedTimeBackstepping` whose per-step coefficients are
+    A :class:`~agents.control.backstepping.PredefinedTimeBackstepping` whose per-step coefficients are
     replaced: the exponents 1 +- 2p become 1, the two power-term gains become (k_s, 0), the
     epsilon switch is off (a linear term has no singularity at chi = 0, Remark 5), and
     eta^_s' loses its eta^^(1+2p) term and decays at sigma_s instead of tau2. Networks,
@@ -749,7 +749,7 @@ def make_baseline(kind: str, data: Mapping[str, Any] | None, env: Any = None):
     """Build the baseline ``kind`` from its config mapping (without the ``kind`` key).
 
     ``data`` usually comes from a controller YAML with ``dt`` and ``rho`` set from the
-    environment (agents.rollout). Unknown keys raise :class:`ConfigError` naming the key. With
+    environment (agents.experiments.rollout). Unknown keys raise :class:`ConfigError` naming the key. With
     ``env``, the controller's order is checked against the plant's, and a model-based
     baseline whose nominal plant differs from the environment's warns (model mismatch).
     """

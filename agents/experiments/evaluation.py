@@ -9,7 +9,7 @@ Three library functions, each behind a thin ``predef`` subcommand:
   its own documented distribution on ``reset(seed=...)``; so every policy evaluated with the
   same run config and seed meets the same start states and references. Writes
   ``episodes.csv`` (one row per episode: seed, x0, every metric) and ``summary.json`` (for each
-  metric of :func:`agents.metrics.compute_metrics`: mean, std, median, worst, cvar10).
+  metric of :func:`agents.experiments.metrics.compute_metrics`: mean, std, median, worst, cvar10).
 * :func:`montecarlo` (``predef montecarlo``): the closed loop stepped as one batch (vector
   environment and batched ``predict``) from many start states; ``summary.json`` holds the
   settling time of every run, the fraction settled by T_j and a verdict on the paper's claim
@@ -20,10 +20,10 @@ Three library functions, each behind a thin ``predef`` subcommand:
 Policy specs (:func:`load_policy`), optionally prefixed by a label, ``LABEL=SPEC``:
 
 * ``analytic``: the run config's controller (``controller`` and ``controller_overrides``);
-* a controller YAML (any ``kind`` that :func:`agents.rollout.make_controller` knows), or a run
+* a controller YAML (any ``kind`` that :func:`agents.experiments.rollout.make_controller` knows), or a run
   config YAML (then its controller is used, on the evaluated run config's environment);
 * a trained model directory or a residual-agent directory: loaded by
-  ``agents.training.load_policy_dir(path, env)``, which must return an object following
+  ``agents.learning.training.load_policy_dir(path, env)``, which must return an object following
   :class:`agents.policy.Policy` that maps the *raw* observation of ``env`` to u (rad/s^3).
 
 Units: t, T_j, settling times in s; e and the band in rad; u, Q(u) in rad/s^3 (u = v0/(M L)).
@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
-from agents.metrics import settling_time_batch, summarize
-from agents.rollout import (
+from agents.experiments.metrics import settling_time_batch, summarize
+from agents.experiments.rollout import (
     RunConfig,
     Trajectory,
     controller_dict,
@@ -111,7 +111,7 @@ def load_policy(spec: str, run_cfg: RunConfig, env: Any) -> Any:
     ``analytic`` applies the run config's ``controller_overrides``; a controller YAML is used
     as written (the run's overrides belong to the run's own controller); a run config YAML
     brings its own controller and overrides. Every controller is matched to ``env``'s dt and
-    rho by :func:`agents.rollout.make_controller`.
+    rho by :func:`agents.experiments.rollout.make_controller`.
 
     Raises :class:`~predef_env.config.ConfigError` for a spec that names nothing usable.
     """
@@ -121,11 +121,11 @@ def load_policy(spec: str, run_cfg: RunConfig, env: Any) -> Any:
     path = Path(spec)
     if path.is_dir():
         try:
-            from agents.training import load_policy_dir  # noqa: PLC0415  (lazy: pulls in SB3)
+            from agents.learning.training import load_policy_dir  # noqa: PLC0415  (lazy: pulls in SB3)
         except ImportError as exc:
             raise ConfigError(
                 f"policy {spec!r} is a directory (a trained model or residual agent), which "
-                f"needs agents.training.load_policy_dir; it is not available ({exc})") from exc
+                f"needs agents.learning.training.load_policy_dir; it is not available ({exc})") from exc
         return load_policy_dir(path, env)
     if path.suffix in (".yaml", ".yml"):
         if not path.is_file():

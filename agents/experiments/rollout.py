@@ -85,14 +85,14 @@ def controller_dict(cfg: RunConfig, spec: Any = None) -> dict[str, Any]:
 
 def make_controller(cfg: RunConfig, env: QuantizedElectromechEnv, spec: Any = None):
     """The analytic controller of a run config, matched to the environment's dt and rho."""
-    from agents.backstepping import PredefinedTimeBackstepping
+    from agents.control.backstepping import PredefinedTimeBackstepping
 
     data = controller_dict(cfg, spec)
     kind = data.pop("kind", "predefined_time")
     data = _match_env(data, env)
     if kind == "predefined_time":
         return PredefinedTimeBackstepping.from_dict(data)
-    from agents import baselines  # noqa: PLC0415  (baselines register further kinds)
+    from agents.control import baselines  # noqa: PLC0415  (baselines register further kinds)
 
     return baselines.make_baseline(kind, data, env)
 
@@ -131,8 +131,8 @@ class Trajectory:
     clipped_steps: int = 0
 
     def metrics(self, band: float = 0.05) -> dict[str, Any]:
-        """The harness metrics (:func:`agents.metrics.compute_metrics`) of this episode."""
-        from agents.metrics import compute_metrics
+        """The harness metrics (:func:`agents.experiments.metrics.compute_metrics`) of this episode."""
+        from agents.experiments.metrics import compute_metrics
 
         n = len(self.u)
         out = compute_metrics(self.t[1:n + 1], self.e[1:n + 1], self.u, self.q, self.dt,

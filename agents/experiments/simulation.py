@@ -1,9 +1,9 @@
 """``predef simulate``: one closed-loop run of a run config, with metrics, trajectory and figures.
 
 :func:`simulate` runs the analytic controller of a run config (``configs/*.yaml``) through
-:class:`predef_env.QuantizedElectromechEnv` with :func:`agents.rollout.run_episode` and writes
+:class:`predef_env.QuantizedElectromechEnv` with :func:`agents.experiments.rollout.run_episode` and writes
 
-* ``metrics.json``: :meth:`agents.rollout.Trajectory.metrics` (Table 2's ``u_mean``,
+* ``metrics.json``: :meth:`agents.experiments.rollout.Trajectory.metrics` (Table 2's ``u_mean``,
   ``u_var``, ``q_mean``, ``q_var``; ``max_abs_error_after_T``, ``rmse``, ``settling_time``,
   ...) plus the diagnostics of :func:`extra_metrics` (time outside the networks' compact
   set, peak voltage, ...);
@@ -17,10 +17,10 @@
 
 Fine-rate mode (``dt=...``, CLI ``--dt``): the environment's period and the controller's
 period both become ``dt`` (the controller follows the environment, see
-:func:`agents.rollout.make_controller`); ``t_final`` and T_j are unchanged. It separates
+:func:`agents.experiments.rollout.make_controller`); ``t_final`` and T_j are unchanged. It separates
 sampled-data effects from the continuous-time design.
 
-Golden data for the regression test: ``python -m agents.simulation --write-golden
+Golden data for the regression test: ``python -m agents.experiments.simulation --write-golden
 tests/data/golden_paper.npz`` (:func:`write_golden`).
 
 Units: t, dt in s; x1 rad, x2 rad/s, x3 = I/M rad/s^2; u, Q(u) rad/s^3; v0 = u M L in V.
@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
-from agents.rollout import (
+from agents.experiments.rollout import (
     RunConfig,
     Trajectory,
     load_run_config,
@@ -339,7 +339,7 @@ def golden_arrays(config: str | Path = GOLDEN_CONFIG, t_final: float = GOLDEN_T_
 
 def write_golden(path: str | Path = "tests/data/golden_paper.npz",
                  config: str | Path = GOLDEN_CONFIG, t_final: float = GOLDEN_T_FINAL) -> Path:
-    """Regenerate the golden data: ``python -m agents.simulation --write-golden [PATH]``."""
+    """Regenerate the golden data: ``python -m agents.experiments.simulation --write-golden [PATH]``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = golden_arrays(config, t_final)
@@ -378,8 +378,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m agents.simulation --write-golden [PATH]``."""
-    p = argparse.ArgumentParser(prog="python -m agents.simulation")
+    """``python -m agents.experiments.simulation --write-golden [PATH]``."""
+    p = argparse.ArgumentParser(prog="python -m agents.experiments.simulation")
     p.add_argument("--write-golden", nargs="?", const="tests/data/golden_paper.npz", default=None,
                    metavar="PATH", help="regenerate the golden trajectory (2 s of configs/paper.yaml)")
     args = p.parse_args(argv)

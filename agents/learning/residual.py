@@ -7,7 +7,7 @@ is a correction on top of a base controller (here the paper's predefined-time co
 
 and the environment then clips u to [-u_max, u_max] and quantizes it. With a = 0 the agent
 *is* the base controller, step for step: the wrapper calls ``base_policy.predict`` on the same
-raw observations, in the same order, as :func:`agents.rollout.run_episode` does, and passes
+raw observations, in the same order, as :func:`agents.experiments.rollout.run_episode` does, and passes
 ``u_base`` on unchanged (``u_base + 0.0`` is ``u_base`` in floating point).
 
 For learning from scratch, :func:`make_rescaled_env` maps a in [-1, 1] onto [-u_limit,
@@ -52,7 +52,7 @@ class ResidualActionWrapper(gym.Wrapper):
     the observation is produced (the agent must see it), so the terminal observation of an
     episode also gets one ``predict`` call; without it, the call happens in :meth:`step`.
     Either way the base policy sees exactly the sequence of observations that
-    :func:`~agents.rollout.run_episode` would feed it.
+    :func:`~agents.experiments.rollout.run_episode` would feed it.
     """
 
     def __init__(self, env: gym.Env, base_policy: Any, scale: float = 1e3,

@@ -55,6 +55,7 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.cli import command
+from agents.paths import CONFIG_DIR, PROJECT_ROOT
 from predef_env.config import ConfigError, dump_yaml, load_yaml, reject_unknown
 
 __all__ = [
@@ -73,9 +74,8 @@ __all__ = [
 ]
 
 ALGOS = ("ppo", "sac", "td3")
-REPO_ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_TRAIN_DIR = REPO_ROOT / "configs" / "train"
-DEFAULT_RUN_CONFIG = REPO_ROOT / "configs" / "dawson1994.yaml"
+DEFAULT_TRAIN_DIR = CONFIG_DIR / "train"
+DEFAULT_RUN_CONFIG = CONFIG_DIR / "dawson1994.yaml"
 
 _TOP_KEYS = ("algo", "description", "run_config", "controller", "n_timesteps", "n_envs",
              "env_overrides", "eval_env_overrides", "obs_exclude", "normalize", "scratch",
@@ -170,7 +170,7 @@ def _resolve(p: str | Path, base_dir: Path) -> Path:
     p = Path(p)
     if p.is_absolute():
         return p
-    for root in (base_dir, REPO_ROOT, Path.cwd()):
+    for root in (base_dir, PROJECT_ROOT, Path.cwd()):
         if (root / p).exists():
             return (root / p).resolve()
     return (base_dir / p).resolve()
@@ -211,14 +211,14 @@ class FixedSeedCycle(gym.Wrapper):
 
 
 def _run_config(cfg: Mapping[str, Any]):
-    from agents.rollout import load_run_config
+    from agents.experiments.rollout import load_run_config
 
     return load_run_config(cfg["run_config"])
 
 
 def _base_controller(cfg: Mapping[str, Any], env: Any):
     """The analytic controller of the run config (or ``cfg['controller']``), matched to env."""
-    from agents.rollout import make_controller
+    from agents.experiments.rollout import make_controller
 
     run = _run_config(cfg)
     spec = cfg.get("controller")
@@ -247,8 +247,8 @@ def eval_env_settings(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def build_env(cfg: Mapping[str, Any], residual: bool, evaluation: bool = False) -> gym.Env:
     """One wrapped training (or EvalCallback) environment for ``cfg`` (see module docstring)."""
-    from agents.residual import ResidualActionWrapper, make_rescaled_env
-    from agents.rollout import make_env
+    from agents.experiments.rollout import make_env
+    from agents.learning.residual import ResidualActionWrapper, make_rescaled_env
 
     run = _run_config(cfg)
     overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
@@ -434,7 +434,7 @@ def _callback_classes() -> dict[str, type]:
     return _LAZY
 
 
-def __getattr__(name: str) -> Any:  # PEP 562: agents.training.ActorFreezeCallback etc.
+def __getattr__(name: str) -> Any:  # PEP 562: agents.learning.training.ActorFreezeCallback etc.
     if name in ("ActorFreezeCallback", "SaveVecNormalizeOnBest"):
         return _callback_classes()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -559,7 +559,7 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
     import stable_baselines3
     import torch
 
-    from agents.rollout import controller_dict
+    from agents.experiments.rollout import controller_dict
 
     env0 = venv.venv.envs[0]
     base = env0.unwrapped
@@ -674,7 +674,7 @@ class LearnedPolicy:
 
 
 def rescale_action_f32(a: np.ndarray, u_limit: float) -> np.ndarray:
-    from agents.residual import rescale_action
+    from agents.learning.residual import rescale_action
 
     return rescale_action(a.astype(np.float32), u_limit)
 
@@ -685,7 +685,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
     Args:
         path: the run directory (``model.zip``, ``vecnormalize.pkl``, ``resolved_config.yaml``).
         env: the environment the policy will act in; the residual base controller is built
-            for its dt and quantizer (as :func:`agents.rollout.make_controller` does). None:
+            for its dt and quantizer (as :func:`agents.experiments.rollout.make_controller` does). None:
             an environment from the saved config.
         which: "final" (model.zip) or "best" (best_model.zip, the best EvalCallback mean).
     """
@@ -707,7 +707,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
             vecnormalize = pickle.load(fh)  # a VecNormalize without its venv: stats only
     base_policy = None
     if resolved["residual_agent"]:
-        from agents.rollout import RunConfig, make_controller, make_env
+        from agents.experiments.rollout import RunConfig, make_controller, make_env
 
         run = RunConfig(env=resolved["run_config_resolved"]["env"],
                         controller=resolved["controller_resolved"])

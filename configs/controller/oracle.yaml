@@ -1,5 +1,5 @@
 # Model-based oracle: exact-model feedback linearisation designed for the sampled plant
-# (agents.baselines.DiscreteFeedbackLinearization), the best-achievable reference row.
+# (agents.control.baselines.DiscreteFeedbackLinearization), the best-achievable reference row.
 #   x_r, q_r from the flat inverse of the plant (y_r .. y_r''' from the observation);
 #   exact zero-order-hold discretisation of the linear part (the electrical pole, c_R dt = 2 on
 #   dawson1994, is handled exactly); the gravity term enters the error model exactly through its
@@ -19,4 +19,4 @@ slope_feedforward: true     # correct the held feed-forward for the slope of q_r
 quantizer_error_feedback: 1.0 # g: subtract last period's quantization error Q(u_{k-1}) - u_{k-1} (obs[9]),
                             #   first-order noise shaping; 3x smaller error after T_j (dawson1994 3.8e-4 -> 1.2e-4)
 u_limit: 1.0e6              # rad/s^3 (also capped at the environment's u_max)
-dt: 0.01                    # replaced by the environment's control period (agents.rollout)
+dt: 0.01                    # replaced by the environment's control period (agents.experiments.rollout)

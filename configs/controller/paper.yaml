@@ -2,7 +2,7 @@
 # Design values of Section 4 (Simulation Example), paragraph "We choose the design parameters
 # as ..." unless marked otherwise; equation numbers are the paper's (see NOTES.md). The text
 # extract has no page numbers, so sources are given by section, paragraph and equation.
-# Loaded by agents.backstepping.BacksteppingConfig.from_yaml; unknown keys are an error.
+# Loaded by agents.control.backstepping.BacksteppingConfig.from_yaml; unknown keys are an error.
 
 m: 3                      # Section 4: "m = 3" (x1 = q, x2 = q', x3 = I/M)
 p: 0.07                   # Section 4: "p = 0.07"; Lemma 1 requires 0 < p < 0.5

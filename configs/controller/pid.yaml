@@ -1,5 +1,5 @@
 # Engineering baseline: cascaded discrete PID with y_r' and gravity feed-forward, clamping
-# anti-windup (agents.baselines.CascadedPID). Per control period dt:
+# anti-windup (agents.control.baselines.CascadedPID). Per control period dt:
 #   v_ref = y_r' + PID_position(y_r - x1)            |v_ref| <= position.limit  (rad/s)
 #   a_ref = (N/M) sin x1 + PID_velocity(v_ref - x2)  |a_ref| <= velocity.limit  (rad/s^2, x3 = I/M)
 #   u     = PID_current(a_ref - x3)                  |u|     <= current.limit   (rad/s^3)
@@ -28,4 +28,4 @@ velocity: {kp: 80.0, ki: 800.0, kd: 0.0, limit: 500.0}    # -> x3 reference (rad
 current: {kp: 19.8, ki: 13960.0, kd: 0.0, limit: 5.0e4}   # -> u (rad/s^3); 5e4 is v0 = 80 V on dawson1994
 velocity_feedforward: true
 gravity_feedforward: true
-dt: 0.01                     # replaced by the environment's control period (agents.rollout); the gains assume 0.01
+dt: 0.01                     # replaced by the environment's control period (agents.experiments.rollout); the gains assume 0.01

@@ -1,6 +1,6 @@
 # PPO on the quantized dawson1994 plant (rl-baselines3-zoo style: one file per algorithm;
 # `hyperparams` are Stable-Baselines3 PPO(...) keyword arguments; policy_kwargs.activation_fn
-# is a name: tanh, relu, ...). Loaded by agents.training.load_train_config; unknown keys are an error.
+# is a name: tanh, relu, ...). Loaded by agents.learning.training.load_train_config; unknown keys are an error.
 # predef train --algo ppo [--residual] --timesteps 60000 --seed 0 --out runs/rl/ppo_s0
 algo: ppo
 description: "PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a)"
@@ -10,7 +10,7 @@ n_envs: 4                        # DummyVecEnv copies (the env step is cheap; PP
 env_overrides:
   t_final: 25.0                  # s; training episodes end 5 s after T_j (evaluation: the full 40 s)
 eval_env_overrides: {}
-obs_exclude: [t_over_T]          # time-invariant policy (see agents/training.py docstring)
+obs_exclude: [t_over_T]          # time-invariant policy (see agents/learning/training.py docstring)
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
 eval:
   freq: 10000                    # env steps between EvalCallback evaluations

@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents import BacksteppingConfig, Policy, PredefinedTimeBackstepping
-from agents.rbf import phi_sq_sum
+from agents.control.rbf import phi_sq_sum
 from predef_env.config import ConfigError
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER_YAML = ROOT / "configs" / "controller" / "paper.yaml"
 CENTRES = [-2.0, -1.2, -0.4, 0.4, 1.2, 2.0]  # 6 centres evenly on [-2, 2]
 W = 2.0

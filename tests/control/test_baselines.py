@@ -1,10 +1,9 @@
-"""Baseline controllers (agents.baselines): closed loops, accuracy, batching, configs, formulas."""
+"""Baseline controllers (agents.control.baselines): closed loops, accuracy, batching, configs, formulas."""
 
 from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,18 +11,18 @@ import scipy.integrate
 import scipy.linalg
 
 from agents import Policy
-from agents.baselines import (
+from agents.control.baselines import (
     CascadedPID,
     ClassicalBackstepping,
     ClassicalConfig,
     DiscreteFeedbackLinearization,
     make_baseline,
 )
-from agents.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.experiments.rollout import load_run_config, make_controller, make_env, run_episode
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, load_yaml
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ROOT / "configs" / "controller"
 CENTRES = [-2.0, -1.2, -0.4, 0.4, 1.2, 2.0]
 QUANT = {"rho": 0.96, "u_min": 0.99}
@@ -31,7 +30,7 @@ KINDS = ("classical", "pid", "oracle")
 
 
 def build(kind: str, env: QuantizedElectromechEnv, **overrides) -> object:
-    """The controller of configs/controller/<kind>.yaml, matched to env like agents.rollout."""
+    """The controller of configs/controller/<kind>.yaml, matched to env like agents.experiments.rollout."""
     data = load_yaml(CONTROLLERS / f"{kind}.yaml")
     data.pop("kind")
     rho = getattr(env.quantizer, "rho", None)

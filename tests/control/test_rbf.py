@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.rbf import RBFGrid, phi_sq_factors, phi_sq_sum, phi_sq_sum_bruteforce
+from agents.control.rbf import RBFGrid, phi_sq_factors, phi_sq_sum, phi_sq_sum_bruteforce
 from predef_env.config import ConfigError
 
 

@@ -1,4 +1,4 @@
-"""CLI and library tests of the evaluation harness (agents.evaluation): tiny N, short horizons."""
+"""CLI and library tests of the evaluation harness (agents.experiments.evaluation): tiny N, short horizons."""
 
 from __future__ import annotations
 
@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents import evaluation as ev
 from agents.cli import main
-from agents.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.experiments import evaluation as ev
+from agents.experiments.rollout import load_run_config, make_controller, make_env, run_episode
 from predef_env.config import ConfigError
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER_CTRL = ROOT / "configs" / "controller" / "paper.yaml"
 STATS = {"mean", "std", "median", "worst", "cvar10"}
 
@@ -122,8 +122,8 @@ def test_policy_resolver_errors(run_yaml: Path, tmp_path: Path, monkeypatch, cap
         ev.load_policy(str(bad), cfg, env)
     model_dir = tmp_path / "model"
     model_dir.mkdir()
-    monkeypatch.setitem(sys.modules, "agents.training", None)  # import fails
-    with pytest.raises(ConfigError, match="load_policy_dir"):
+    with monkeypatch.context() as patch, pytest.raises(ConfigError, match="load_policy_dir"):
+        patch.setitem(sys.modules, "agents.learning.training", None)  # import fails
         ev.load_policy(str(model_dir), cfg, env)
     rc = main(["evaluate", "--policy", "nope", "--config", str(run_yaml), "--episodes", "1",
                "--out", str(tmp_path / "o")])
@@ -139,7 +139,7 @@ def test_model_directory_delegates_to_training(run_yaml: Path, tmp_path: Path, m
         calls.append(Path(path))
         return make_controller(load_run_config(run_yaml), env)
 
-    monkeypatch.setitem(sys.modules, "agents.training",
+    monkeypatch.setitem(sys.modules, "agents.learning.training",
                         types.SimpleNamespace(load_policy_dir=load_policy_dir))
     model_dir = tmp_path / "ppo_run"
     model_dir.mkdir()

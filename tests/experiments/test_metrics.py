@@ -1,4 +1,4 @@
-"""Known-answer tests for agents.metrics on synthetic signals."""
+"""Known-answer tests for agents.experiments.metrics on synthetic signals."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from agents import metrics as m
+from agents.experiments import metrics as m
 
 DT = 0.01
 N = 1000  # T = N * DT = 10 s

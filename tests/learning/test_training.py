@@ -4,16 +4,15 @@ test that trains PPO/SAC/TD3 (pure and residual) for a few hundred steps and loa
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from agents import ResidualActionWrapper
-from agents.residual import make_rescaled_env, rescale_action
-from agents.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.experiments.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.learning.residual import make_rescaled_env, rescale_action
+from tests.conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 RUN = ROOT / "configs" / "dawson1994.yaml"
 
 # Tiny, fast settings for the smoke runs: 1 s episodes, 8x8 networks, short warm-ups.
@@ -140,7 +139,7 @@ def test_rescaled_env_maps_unit_interval_to_u_limit():
 def test_residual_agent_initial_action_is_exactly_zero(algo):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.training import build_env, check_zero_initial_action, load_train_config, make_model
+    from agents.learning.training import build_env, check_zero_initial_action, load_train_config, make_model
 
     cfg = load_train_config(algo, overrides={"env_overrides": {"t_final": 1.0},
                                              "hyperparams.policy_kwargs.net_arch": [16, 16]})
@@ -166,8 +165,8 @@ def _tiny(algo: str, **extra) -> dict:
 @pytest.mark.parametrize("residual", [False, True], ids=["scratch", "residual"])
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
+    from agents.learning.training import load_policy_dir, train
     from agents.policy import Policy
-    from agents.training import load_policy_dir, train
 
     out = tmp_path / f"{algo}_{'res' if residual else 'scratch'}"
     summary = train(algo, residual=residual, timesteps=STEPS[algo], seed=0, out=out,
@@ -202,7 +201,7 @@ def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
 def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path):
     """Actor held for the whole run (warm-up > timesteps): the saved agent, normalisation and
     all, still acts exactly as the analytic controller over a full 40 s episode."""
-    from agents.training import load_policy_dir, train
+    from agents.learning.training import load_policy_dir, train
 
     out = tmp_path / "sac_frozen"
     train("sac", residual=True, timesteps=150, seed=1, out=out, progress_bar=False,

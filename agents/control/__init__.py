@@ -1,0 +1,1 @@
+"""Controllers behind the Policy contract: the paper's predefined-time backstepping and the baselines."""

@@ -1,0 +1,1 @@
+"""Experiments on closed loops: rollouts, simulate, evaluate, Monte Carlo, compare, metrics and plots."""
