@@ -444,18 +444,12 @@ class QuantizedElectromechEnv(gym.Env):
         if self._renderer is None:
             self._renderer = rendering.FrameRenderer(self.T, self.config.reward.band,
                                                      self.quantizer)
-        frame = self._renderer.draw(self._trace, self._voltage(self._q))
+        frame = self._renderer.draw(self._trace, rendering.armature_voltage(self.plant, self._q))
         if self.render_mode == "rgb_array":
             return frame
         if self._window is None:
             self._window = rendering.HumanWindow(self.metadata["render_fps"])
         self._window.show(frame)
-        return None
-
-    def _voltage(self, q: float) -> float | None:
-        """Armature voltage v0 (V) for Q(u) (None for a plant without one)."""
-        if isinstance(self.plant, ElectromechanicalPlant) and math.isfinite(q):
-            return self.plant.voltage_from_u(q)
         return None
 
     def close(self) -> None:

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from gymnasium.error import DependencyNotInstalled
 
+from predef_env.plant import ElectromechanicalPlant, StrictFeedbackPlant
 from predef_env.quantizer import (
     HysteresisQuantizer,
     LogarithmicQuantizer,
@@ -42,7 +43,7 @@ from predef_env.quantizer import (
 )
 
 __all__ = ["TraceBuffer", "FrameRenderer", "HumanWindow", "tile_frames", "quantizer_levels",
-           "import_pygame"]
+           "armature_voltage", "import_pygame"]
 
 INSTALL_HINT = 'pip install -e ".[render]"'
 FRAME_SIZE = (640, 400)  # (W, H), pixels
@@ -129,6 +130,13 @@ def quantizer_levels(quantizer: Quantizer, hi: float) -> np.ndarray:
     if fn is None or not math.isfinite(hi) or hi <= 0:
         return np.zeros(0)
     return fn(quantizer, min(hi, 1e12))
+
+
+def armature_voltage(plant: StrictFeedbackPlant, q: float) -> float | None:
+    """Armature voltage v0 = M L Q(u) (V) of the electromechanical plant (else None)."""
+    if isinstance(plant, ElectromechanicalPlant) and math.isfinite(q):
+        return plant.voltage_from_u(q)
+    return None
 
 
 def tile_frames(frames: list[np.ndarray] | tuple[np.ndarray, ...]) -> np.ndarray:
