@@ -1,6 +1,8 @@
 """predef_env: a Gymnasium benchmark for predefined-time tracking of a quantized plant.
 
-``import predef_env`` registers ``predef_env/QuantizedElectromech-v0``::
+``import predef_env`` registers the reproduction id ``predef_env/QuantizedElectromech-v0`` (the
+paper's settings) and the RL-ready ids ``predef_env/QuantizedElectromechRL-v0`` and
+``predef_env/QuantizedElectromechRL-Robust-v0`` (settings in :mod:`predef_env.tasks`)::
 
     import gymnasium as gym
     import predef_env  # noqa: F401
@@ -34,22 +36,30 @@ from predef_env.reference import (
     SmoothStepReference,
     make_reference,
 )
+from predef_env.tasks import RL_ENV_ID, RL_ROBUST_ENV_ID, TASKS, normalized_score
 from predef_env.vector import QuantizedElectromechVectorEnv
 
 __version__ = "0.1.0"
 
 ENV_ID = "predef_env/QuantizedElectromech-v0"
 
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="predef_env.env:QuantizedElectromechEnv",
-        vector_entry_point="predef_env.vector:QuantizedElectromechVectorEnv",
-        max_episode_steps=4000,  # t_final 40 s at dt 0.01 s; the env also truncates at t_final
-    )
+# One env class; the RL ids are settings of it. max_episode_steps: t_final 40 s at dt 0.01 s
+# (the env also truncates at t_final).
+for _id, _kwargs in ((ENV_ID, {}), *TASKS.items()):
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point="predef_env.env:QuantizedElectromechEnv",
+            vector_entry_point="predef_env.vector:QuantizedElectromechVectorEnv",
+            max_episode_steps=4000,
+            kwargs=_kwargs,
+        )
 
 __all__ = [
     "ENV_ID",
+    "RL_ENV_ID",
+    "RL_ROBUST_ENV_ID",
+    "normalized_score",
     "EnvConfig",
     "RewardConfig",
     "QuantizedElectromechEnv",

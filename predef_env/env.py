@@ -73,6 +73,7 @@ from predef_env.config import (
     from_dict,
     to_dict,
 )
+from predef_env.constraints import ConstraintConfig, check_mode, constrained_reward, monitor
 from predef_env.dynamics import HeldInputIntegrator
 from predef_env.plant import ElectromechanicalPlant, StrictFeedbackPlant, make_plant
 from predef_env.quantizer import Quantizer, make_quantizer
@@ -128,6 +129,10 @@ class EnvConfig:
     param_randomization: float = 0.0  # relative half-width of U(1-f, 1+f) per parameter
     load_disturbance: Mapping[str, float] | None = None  # {"bias", "amplitude", "omega"}, rad/s^2
     measurement_noise: Sequence[float] | float = 0.0  # std per state
+    action_units: str = "u"  # "u": rad/s^3; "supply_fraction": v0 / v0_max in [-1, 1]
+    constraint_mode: str = "off"  # "off", "penalize", "terminate" (predef_env.constraints)
+    constraints: ConstraintConfig = dataclasses.field(default_factory=ConstraintConfig)
+    dead_time_steps: int = 0  # the plant receives Q(u) this many control periods late
     render_mode: str | None = None
 
     def __post_init__(self) -> None:
@@ -161,6 +166,16 @@ class EnvConfig:
                 raise ConfigError(f"unknown key(s) {unknown} for load_disturbance; allowed keys: "
                                   f"{sorted(allowed)}")
         check_choice("render_mode", self.render_mode, (None, *RENDER_MODES))
+        check_choice("action_units", self.action_units, ("u", "supply_fraction"))
+        if self.action_units == "supply_fraction" and self.v0_max is None:
+            raise ConfigError("action_units='supply_fraction' needs v0_max (the supply, V)")
+        check_mode(self.constraint_mode)
+        if not isinstance(self.constraints, ConstraintConfig):
+            self.constraints = from_dict(ConstraintConfig, self.constraints, "constraints")
+        if (isinstance(self.dead_time_steps, bool) or not isinstance(self.dead_time_steps, int)
+                or self.dead_time_steps < 0):
+            raise ConfigError("dead_time_steps must be an integer >= 0 (control periods), got "
+                              f"{self.dead_time_steps!r}")
 
 
 def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float):
@@ -247,7 +262,17 @@ class QuantizedElectromechEnv(gym.Env):
             self.u_max = self.plant.u_from_voltage(cfg.v0_max)
         else:
             self.u_max = 1e6 if cfg.u_max is None else cfg.u_max
-        self.action_space = spaces.Box(-self.u_max, self.u_max, (1,), np.float32)
+        # supply_fraction: a in [-1, 1] is v0 / v0_max, so u = a v0_max / (M L) of the true
+        # plant (per episode under randomisation); the obs entry q is then Q(u) in units of
+        # the nominal plant (Q(u) M L / v0_max times u_max), i.e. the supply fraction applied.
+        self._fraction = cfg.action_units == "supply_fraction"
+        self._a_max = 1.0 if self._fraction else self.u_max
+        self.action_space = spaces.Box(-self._a_max, self._a_max, (1,), np.float32)
+        if cfg.constraint_mode != "off" and not isinstance(self.plant, ElectromechanicalPlant):
+            raise ConfigError("constraint_mode needs the electromechanical plant (I = M x3)")
+        self.constraint_mode = cfg.constraint_mode
+        self.dead_time_steps = cfg.dead_time_steps
+        self._set_episode_plant(self.plant)
 
         self.x0_range = _per_state("x0_range", cfg.x0_range, m)
         self.x0_fixed = None if cfg.x0 is None else self._check_x0(cfg.x0, "x0")
@@ -280,7 +305,7 @@ class QuantizedElectromechEnv(gym.Env):
         yr_bound = [self.reference.bound(k) for k in range(m + 1)]
         high = np.array(self.divergence_bound + yr_bound
                         + [self.divergence_bound[0] + yr_bound[0], cfg.t_final / self.T + 1.0,
-                           2.0 * self.u_max + self.quantizer.u_min + 1.0])
+                           2.0 * self.u_max + self.quantizer.u_min * self._max_q_factor() + 1.0])
         if cfg.normalize_obs:
             high = high / self.obs_scale
         self._obs_high = high.astype(np.float32)
@@ -291,6 +316,7 @@ class QuantizedElectromechEnv(gym.Env):
         self._x = [0.0] * m
         self._k = 0
         self._q = 0.0
+        self._queue = [0.0] * self.dead_time_steps  # Q(u) not yet applied (oldest first)
         # Rendering only (never read by the dynamics): the last steps' (t, x1, e, u, q).
         self._trace = self._renderer = self._window = None
         if self.render_mode is not None:
@@ -299,6 +325,29 @@ class QuantizedElectromechEnv(gym.Env):
             self._trace = TraceBuffer(math.ceil(WINDOW_S / cfg.dt) + 2)
 
     # --- construction helpers --------------------------------------------------------------
+    def _set_episode_plant(self, plant: StrictFeedbackPlant) -> None:
+        """Per-episode constants of the true plant: M, L (constraints) and u per unit action."""
+        if isinstance(plant, ElectromechanicalPlant):
+            self._M, self._L = plant.params.M, plant.params.L
+        else:
+            self._M = self._L = math.nan
+        self._u_per_a = plant.u_from_voltage(self.config.v0_max) if self._fraction else 1.0
+        self._q_factor = self.u_max / self._u_per_a if self._fraction else 1.0
+
+    def _max_q_factor(self) -> float:
+        """Largest ``_q_factor`` over the randomisation box (1 without randomisation).
+
+        M L is monotone in each parameter (increasing in J, m, M0, L0, R0, L; decreasing in
+        Kt), so its minimum over the box is at one corner.
+        """
+        f = self.config.param_randomization
+        if not (self._fraction and f):
+            return 1.0
+        p = self._nominal_plant.params
+        lo = p.replace(**{k: getattr(p, k) * ((1.0 + f) if k == "Kt" else (1.0 - f))
+                          for k in ("J", "m", "M0", "L0", "R0", "L", "Kt")})
+        return (p.M * p.L) / (lo.M * lo.L)
+
     def _make_integrator(self, plant: StrictFeedbackPlant) -> HeldInputIntegrator:
         return HeldInputIntegrator(plant, self.config.dt, self.config.substeps,
                                    self.config.integrator)
@@ -329,6 +378,7 @@ class QuantizedElectromechEnv(gym.Env):
         self.state = np.array(x0)
         self._k = 0
         self._q = 0.0
+        self._queue = [0.0] * self.dead_time_steps
         yr = self.reference.derivatives_list(0.0, self.order)
         if self._trace is not None:
             self._trace.clear()
@@ -366,6 +416,7 @@ class QuantizedElectromechEnv(gym.Env):
                                     for k, c in zip(_RANDOMIZED, factors)})
         self.plant = ElectromechanicalPlant(params, preset=self._nominal_plant.preset)
         self._integrator = self._make_integrator(self.plant)
+        self._set_episode_plant(self.plant)
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -374,10 +425,14 @@ class QuantizedElectromechEnv(gym.Env):
         u = float(a[0])
         if not math.isfinite(u):
             raise ValueError(f"action must be finite, got {u!r}")
-        clipped = abs(u) > self.u_max
+        clipped = abs(u) > self._a_max
         if clipped:
-            u = math.copysign(self.u_max, u)
+            u = math.copysign(self._a_max, u)
+        u *= self._u_per_a  # rad/s^3 (1 unless action_units is supply_fraction)
         q = self.quantizer(u)
+        if self.dead_time_steps:  # the plant gets the input quantized k periods ago
+            self._queue.append(q)
+            q = self._queue.pop(0)
         x = self._advance(self._x, q)
         self._k += 1
         t = self._k * self.dt
@@ -389,13 +444,19 @@ class QuantizedElectromechEnv(gym.Env):
         yr = self.reference.derivatives_list(t, self.order)
         e = x[0] - yr[0] if math.isfinite(x[0]) else math.inf
         reward = self._reward(e, u, t, diverged)
-        truncated = self._k >= self.n_steps and not diverged
-        obs = self._observation(yr, diverged)
+        terminated = diverged
+        info = self._info(yr, u, diverged, clipped)
+        if self.constraint_mode != "off":
+            reward, terminated = constrained_reward(reward, terminated, info,
+                                                    self.constraint_mode, self.config.constraints)
+            reward, terminated = float(reward), bool(terminated)
+        truncated = self._k >= self.n_steps and not terminated
+        obs = self._observation(yr, terminated)
         if self._trace is not None:
             self._trace.append(t, x[0], e, u, q)
             if self.render_mode == "human":
                 self.render()
-        return obs, reward, diverged, truncated, self._info(yr, u, diverged, clipped)
+        return obs, reward, terminated, truncated, info
 
     def _advance(self, x: list[float], q: float) -> list[float]:
         if not self._disturbed:
@@ -413,7 +474,7 @@ class QuantizedElectromechEnv(gym.Env):
         if self._noisy:
             x = [v + s * float(self.np_random.normal()) if s else v
                  for v, s in zip(x, self.noise_std)]
-        obs = observation_entries(x, yr, self._k * self.dt / self.T, self._q)
+        obs = observation_entries(x, yr, self._k * self.dt / self.T, self._q * self._q_factor)
         if self._inv_scale is not None:
             obs = [v * s for v, s in zip(obs, self._inv_scale)]
         out = np.array(obs, dtype=np.float32)
@@ -423,8 +484,14 @@ class QuantizedElectromechEnv(gym.Env):
         return out
 
     def _info(self, yr: list[float], u: float, diverged: bool, clipped: bool) -> dict[str, Any]:
-        return step_info(self._k * self.dt, u, self._q, self._x[0] - yr[0], yr[0],
+        info = step_info(self._k * self.dt, u, self._q, self._x[0] - yr[0], yr[0],
                          self.quantizer.switches, diverged, clipped)
+        if self.constraint_mode != "off":
+            x = self._x
+            degrees = monitor(x[1], x[2], u, self._M, self._L, self.config.constraints)
+            info.update({k: (bool(v) if k == "constraint_violated" else float(v))
+                         for k, v in degrees.items()})
+        return info
 
     def render(self) -> np.ndarray | None:
         """The current frame (layout in :mod:`predef_env.rendering`); reads state only.

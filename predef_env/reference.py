@@ -36,6 +36,7 @@ __all__ = [
     "MultiSineReference",
     "SmoothStepReference",
     "RandomSmoothReference",
+    "SwitchedReference",
     "make_reference",
 ]
 
@@ -218,11 +219,102 @@ class RandomSmoothReference(Reference):
                 "omega_min": self.omega_min, "omega_max": self.omega_max}
 
 
+class SwitchedReference(Reference):
+    """A reference drawn on every reset from a switched family (the robust RL task's).
+
+    Each reset picks one of ``kinds`` uniformly, then its parameters, from the env RNG:
+
+    - ``"sine"``: A sin(w t + phi), A ~ U(amplitude), w ~ U(omega), phi ~ U[0, 2 pi);
+    - ``"multisine"``: ``n_components`` sines, frequencies ~ U(omega), phases ~ U[0, 2 pi),
+      amplitudes a Dirichlet(1..1) split of A ~ U(amplitude);
+    - ``"step"``: a smooth step (:class:`SmoothStepReference`) from level a to level b,
+      a, b ~ U(-A_max, A_max), at t_step ~ U(t_step), width ~ U(width).
+
+    ``amplitude``, ``omega``, ``t_step`` and ``width`` are (low, high) ranges (rad, rad/s, s,
+    s). Every draw satisfies |y_r| <= A_max = amplitude[1], so :meth:`bound` holds for the
+    whole family.
+    """
+
+    def __init__(self, kinds: Sequence[str] = ("sine", "multisine", "step"),
+                 amplitude: Sequence[float] = (0.2, 1.0), omega: Sequence[float] = (0.2, 2.0),
+                 n_components: int = 3, t_step: Sequence[float] = (2.0, 30.0),
+                 width: Sequence[float] = (0.5, 2.0)):
+        kinds = list(kinds)
+        if not kinds or any(k not in ("sine", "multisine", "step") for k in kinds):
+            raise ConfigError("reference.kinds must be a non-empty list of 'sine', 'multisine', "
+                              f"'step', got {kinds!r}")
+        self.kinds = kinds
+        self.amplitude = _range("reference.amplitude", amplitude, check_positive)
+        self.omega = _range("reference.omega", omega, check_positive)
+        self.t_step = _range("reference.t_step", t_step, check_nonnegative)
+        self.width = _range("reference.width", width, check_positive)
+        if int(n_components) != n_components or n_components < 1:
+            raise ConfigError(f"reference.n_components must be an integer >= 1, got {n_components!r}")
+        self.n_components = int(n_components)
+        self.kind = kinds[0]
+        self._current: Reference = SineReference(self.amplitude[1], self.omega[0])
+        self.reset(np.random.default_rng(0))
+
+    def reset(self, rng=None):
+        rng = np.random.default_rng() if rng is None else rng
+        self.kind = self.kinds[int(rng.integers(len(self.kinds)))]
+        a_lo, a_hi = self.amplitude
+        if self.kind == "sine":
+            self._current = SineReference(float(rng.uniform(a_lo, a_hi)),
+                                          float(rng.uniform(*self.omega)),
+                                          float(rng.uniform(0.0, 2.0 * math.pi)))
+        elif self.kind == "multisine":
+            n = self.n_components
+            w = rng.uniform(*self.omega, n)
+            ph = rng.uniform(0.0, 2.0 * math.pi, n)
+            a = float(rng.uniform(a_lo, a_hi)) * rng.dirichlet(np.ones(n))
+            self._current = MultiSineReference(a.tolist(), w.tolist(), ph.tolist())
+        else:
+            start, end = rng.uniform(-a_hi, a_hi, 2)
+            self._current = SmoothStepReference(float(end - start), float(rng.uniform(*self.t_step)),
+                                                float(rng.uniform(*self.width)), float(start))
+
+    def derivatives(self, t, order):
+        return self._current.derivatives(t, order)
+
+    def derivatives_list(self, t, order):
+        return self._current.derivatives_list(t, order)
+
+    def bound(self, order):
+        # Sines: A_max w_max^k; steps: half the largest jump (A_max) times max |P_k| at the
+        # smallest width (SmoothStepReference.bound of a unit step, less its offset part).
+        a_hi, w_hi = self.amplitude[1], self.omega[1]
+        sines = a_hi * max(1.0, w_hi) ** order
+        if "step" not in self.kinds:
+            return sines
+        step = SmoothStepReference(2.0, 0.0, self.width[0])
+        grid = np.linspace(-1.0, 1.0, 401)
+        p = max(np.max(np.abs(P.polyval(grid, step._poly(k)))) for k in range(1, order + 1)) \
+            if order >= 1 else 0.0
+        return float(max(sines, a_hi * max(1.0, p)))
+
+    def to_config(self):
+        return {"kind": "switched", "kinds": list(self.kinds), "amplitude": list(self.amplitude),
+                "omega": list(self.omega), "n_components": self.n_components,
+                "t_step": list(self.t_step), "width": list(self.width)}
+
+
+def _range(name: str, value: Any, check) -> tuple[float, float]:
+    """A (low, high) range with low <= high, each checked by ``check``."""
+    if isinstance(value, (int, float)) or len(value) != 2:
+        raise ConfigError(f"{name} must be a (low, high) pair, got {value!r}")
+    lo, hi = check(name, value[0]), check(name, value[1])
+    if hi < lo:
+        raise ConfigError(f"{name} must have low <= high, got {value!r}")
+    return lo, hi
+
+
 _KINDS = {
     "sine": SineReference,
     "multisine": MultiSineReference,
     "step": SmoothStepReference,
     "random": RandomSmoothReference,
+    "switched": SwitchedReference,
 }
 
 
