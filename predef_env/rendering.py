@@ -90,6 +90,10 @@ class TraceBuffer:
         self._data[self._n % self.capacity] = (t, x1, e, u, q)
         self._n += 1
 
+    def last(self) -> np.ndarray:
+        """The latest entry (5,): t, x1, e, u, q (zeros when empty)."""
+        return self._data[(self._n - 1) % self.capacity].copy() if self._n else np.zeros(5)
+
     def view(self) -> np.ndarray:
         """The entries in time order, (len, 5): columns t, x1, e, u, q (a copy)."""
         n, c = self._n, self.capacity

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -52,6 +53,7 @@ from gymnasium.vector.utils import batch_space
 
 from predef_env.config import ConfigError, check_choice, from_dict
 from predef_env.env import (
+    RENDER_MODES,
     EnvConfig,
     QuantizedElectromechEnv,
     load_disturbance,
@@ -85,13 +87,18 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         backend: ``"arrays"`` (the batched kernels), ``"loop"`` (N single envs in turn; the
             fixed cost of the array operations dominates for a few envs) or ``"auto"``
             (``"loop"`` for N <= ``LOOP_MAX_ENVS`` = 8). Both give the same results.
+        render_envs: with a ``render_mode`` (a config field, as for the single env), the
+            sub-environments 0..render_envs-1 are drawn: :meth:`render` returns their frames
+            (``"rgb_array"``; SB3's ``VecEnv.render`` tiles them) or shows them in a grid
+            (``"human"``). Default 1: sub-environment 0.
 
     Observations (N, 2m+4) float32, rewards (N,) float64, actions (N, 1) (u in rad/s^3).
     """
 
     def __init__(self, num_envs: int, config: EnvConfig | Mapping[str, Any] | None = None, *,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-                 max_episode_steps: int | None = None, backend: str = "auto", **kwargs: Any):
+                 max_episode_steps: int | None = None, backend: str = "auto", render_envs: int = 1,
+                 **kwargs: Any):
         if int(num_envs) != num_envs or num_envs < 1:
             raise ConfigError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         self.num_envs = n = int(num_envs)
@@ -101,11 +108,22 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         else:
             config = from_dict(EnvConfig, {**dict(config or {}), **kwargs},
                                "QuantizedElectromechVectorEnv")
-        # The template single env owns spaces, scales, bounds and the episode draws.
-        self._env = env = QuantizedElectromechEnv(config)
+        # The template single env owns spaces, scales, bounds and the episode draws; the
+        # vector env draws the frames itself (sub-envs get no render mode).
+        sub_config = dataclasses.replace(config, render_mode=None)
+        self._env = env = QuantizedElectromechEnv(sub_config)
         self.config = config
-        self.render_mode = None
-        self.metadata = {"render_modes": [], "render_fps": env.metadata["render_fps"]}
+        self.render_mode = config.render_mode
+        self.metadata = {"render_modes": list(RENDER_MODES), "render_fps": env.metadata["render_fps"]}
+        if int(render_envs) != render_envs or not 1 <= render_envs <= n:
+            raise ConfigError(f"render_envs must be an integer in [1, num_envs={n}], "
+                              f"got {render_envs!r}")
+        self._traces = self._renderer = self._window = None
+        if self.render_mode is not None:  # rendering only: never read by the dynamics
+            from predef_env.rendering import WINDOW_S, TraceBuffer
+
+            cap = int(np.ceil(WINDOW_S / env.dt)) + 2
+            self._traces = [TraceBuffer(cap) for _ in range(int(render_envs))]
         self.autoreset_mode = autoreset_mode
         if max_episode_steps is not None and (int(max_episode_steps) != max_episode_steps
                                               or max_episode_steps < 1):
@@ -160,7 +178,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self.backend = backend
         # "loop": N single envs stepped in turn (their own code: faster for a few envs).
         # Deep copies: a config may hold stateful quantizer or reference instances.
-        self._envs = ([QuantizedElectromechEnv(copy.deepcopy(config)) for _ in range(n)]
+        self._envs = ([QuantizedElectromechEnv(copy.deepcopy(sub_config)) for _ in range(n)]
                       if backend == "loop" else None)
 
     # --- properties ----------------------------------------------------------------------
@@ -231,6 +249,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             idx = np.arange(n)
         x0_rows = self._x0_rows(options["x0"], idx) if "x0" in options else None
         obs, info = self._reset_rows(idx, seeds, x0_rows)
+        if self._traces is not None:
+            self._record(info, idx, reset=True)
         self._obs[idx] = obs
         self._autoreset[idx] = False
         self._needs_reset = False
@@ -347,6 +367,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             info["_final_info"] = done.copy()
             self._autoreset = np.zeros(n, dtype=np.bool_)
         self._obs = obs
+        if self._traces is not None:
+            self._record(info, np.arange(len(self._traces)))
         return obs.copy(), reward, terminated, truncated, info
 
     def _step_arrays(self, u: np.ndarray, pending: np.ndarray, any_pending: bool) -> tuple:
@@ -451,6 +473,55 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             r = np.flatnonzero(diverged)
             out[r] = np.clip(np.nan_to_num(out[r], nan=0.0), -self._obs_high, self._obs_high)
         return out
+
+    # --- rendering ------------------------------------------------------------------------
+    def _record(self, info: dict[str, Any], idx: np.ndarray, reset: bool = False) -> None:
+        """Append (t, x1, e, u, q) of the rendered sub-envs among idx (info: rows of idx)."""
+        for j, i in enumerate(idx.tolist()):
+            if i < len(self._traces):
+                if reset:
+                    self._traces[i].clear()
+                e = float(info["e"][j])
+                self._traces[i].append(float(info["t"][j]), e + float(info["yr"][j]), e,
+                                       float(info["u"][j]), float(info["q"][j]))
+        if self.render_mode == "human":
+            self.render()
+
+    def _row_plant(self, i: int) -> Any:
+        """Sub-environment i's plant in this episode."""
+        if self._envs is not None:
+            return self._envs[i].plant
+        return (self._integrators[i] if self._randomized else self._nominal_integrator).plant
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Frames of sub-environments 0..render_envs-1 (see :mod:`predef_env.rendering`).
+
+        ``"rgb_array"``: a tuple of uint8 (H, W, 3) arrays; ``"human"``: shows them in a
+        grid (also after every reset and step) and returns None. Reads state only.
+        """
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' to "
+                            "the vector env (gym.make_vec(..., render_mode='rgb_array'))")
+            return None
+        from predef_env import rendering
+
+        if self._renderer is None:
+            self._renderer = rendering.FrameRenderer(self.T, self.config.reward.band,
+                                                     self.quantizer)
+        frames = tuple(self._renderer.draw(tr, rendering.armature_voltage(self._row_plant(i),
+                                                                          tr.last()[4]))
+                       for i, tr in enumerate(self._traces))
+        if self.render_mode == "rgb_array":
+            return frames
+        if self._window is None:
+            self._window = rendering.HumanWindow(self.metadata["render_fps"])
+        self._window.show(rendering.tile_frames(frames))
+        return None
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
 
     def resolved_config(self) -> dict[str, Any]:
         """The template single env's resolved config plus num_envs and the autoreset mode."""
@@ -624,7 +695,12 @@ def _adapter_class() -> type:
             return [False for _ in self._get_indices(indices)]
 
         def get_images(self) -> Sequence[np.ndarray | None]:
-            raise NotImplementedError("the environment has no render modes")
+            """The vector env's frames (its ``render()``; SB3's ``render`` tiles them)."""
+            if self.render_mode != "rgb_array":
+                warnings.warn(f"The render mode is {self.render_mode}, but get_images needs "
+                              "'rgb_array' (pass render_mode='rgb_array' to the vector env)")
+                return [None for _ in range(self.num_envs)]
+            return list(self.venv.render())
 
     return SB3VecEnvAdapter
 
