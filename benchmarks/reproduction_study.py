@@ -48,8 +48,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.experiments.rollout import load_run_config  # noqa: E402
 from agents.experiments.simulation import extra_metrics, run  # noqa: E402
+from agents.run_config import load_run_config  # noqa: E402
 from predef_env.plant import make_plant  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -291,7 +291,7 @@ def voltage(v0s: list[float], n: int, seed: int) -> None:
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from tune_controller import evaluate, start_states  # noqa: PLC0415
 
-    from agents.experiments.rollout import controller_dict  # noqa: PLC0415
+    from agents.run_config import controller_dict  # noqa: PLC0415
 
     RESULTS.mkdir(parents=True, exist_ok=True)
     x0, eta0 = start_states(n, seed)

@@ -3,7 +3,7 @@ and coarser quantization, on the same seeded episodes; one table (Markdown and C
 
 Each scenario is a set of environment overrides on top of the run config (the controllers
 keep their nominal design; ``rho`` of the quantizer also reaches the analytic controllers'
-kappa, as :func:`agents.experiments.rollout.make_controller` matches them to the environment)::
+kappa, as :func:`agents.run_config.make_controller` matches them to the environment)::
 
     nominal          the run config as is
     param+-10%       param_randomization 0.1: each plant parameter x U(0.9, 1.1) per episode
@@ -39,7 +39,7 @@ from agents.experiments.evaluation import (
     diverged_fraction,
     format_value,
 )
-from agents.experiments.rollout import RunConfig, load_run_config
+from agents.run_config import RunConfig, load_run_config
 
 NOISE_LOW = [1e-3, 1e-2, 1e-1]  # rad, rad/s, rad/s^2
 

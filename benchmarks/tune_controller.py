@@ -54,7 +54,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents.control.backstepping import BacksteppingConfig, PredefinedTimeBackstepping  # noqa: E402
-from agents.experiments.rollout import controller_dict, load_run_config  # noqa: E402
+from agents.run_config import controller_dict, load_run_config  # noqa: E402
 from predef_env import QuantizedElectromechEnv  # noqa: E402
 
 BAND = 0.05  # rad

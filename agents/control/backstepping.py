@@ -1,6 +1,7 @@
 """The adaptive predefined-time neural backstepping controller of Zhang & Yu (2024), Section 3.
 
-Notation follows /work/shared/paper/NOTES.md; equation numbers are the paper's:
+Notation follows the project's paper notes (``../shared/paper/NOTES.md``, beside the checkout)
+and the paper itself; equation numbers are the paper's:
 
     chi_1 = x_1 - y_r,   chi_s = x_s - nu_{s-1}                                       (18)
     Gamma_s = chi_s / (2 a_s^2) * eta^_s * Phi_s^T Phi_s
@@ -33,27 +34,17 @@ are never reached.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.control.rbf import RBFGrid, phi_sq_factors
-from predef_env.config import (
-    ConfigError,
-    check_choice,
-    check_nonnegative,
-    check_open_interval,
-    check_positive,
-    load_yaml,
-    reject_unknown,
-    to_dict,
-)
-from predef_env.config import from_dict as _config_from_dict
+from agents.control._common import plant_order
+from agents.control.backstepping_config import BacksteppingConfig
+from agents.control.rbf import phi_sq_factors
+from predef_env.config import ConfigError
 from predef_env.reference import Reference, make_reference
 
 __all__ = ["BacksteppingConfig", "PredefinedTimeBackstepping", "CAP"]
@@ -61,134 +52,6 @@ __all__ = ["BacksteppingConfig", "PredefinedTimeBackstepping", "CAP"]
 CAP = 1e75  # saturation of |chi|, |zeta|, eta^ inside the law (so chi*zeta and its square fit)
 _BIG = 1e300  # saturation of each term of eta^'
 _F32_MAX = float(np.finfo(np.float32).max)
-ETA_SCHEMES = ("semi_implicit", "euler")
-
-
-def _float_tuple(name: str, value: Any, m: int, check) -> tuple[float, ...]:
-    """Validate a per-step sequence of length m; ``check(name, v)`` validates each entry."""
-    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise ConfigError(f"{name} must be a list of {m} numbers (one per step), got {value!r}")
-    if len(value) != m:
-        raise ConfigError(f"{name} must have length m={m} (one entry per step), "
-                          f"got {len(value)}: {list(value)!r}")
-    return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
-
-
-@dataclass
-class BacksteppingConfig:
-    """Design parameters of the controller; defaults are the paper's Section 4 values.
-
-    YAML uses the key ``lambda`` for :attr:`lam` (``lambda`` is a Python keyword); build from a
-    mapping with :meth:`from_dict`, which also rejects unknown keys.
-
-    Attributes
-    ----------
-    m : order of the strict-feedback system (11), m >= 1.
-    p : exponent, 0 < p < 0.5 (Lemma 1).
-    predefined_time : T_j in s, > 0.
-    a, d, lam : per-step design constants a_s, d_s, lambda_s > 0 (length m).
-    eta_hat0 : initial estimates eta^_s(0) >= 0 (length m).
-    epsilon : accuracy threshold of the switch in (24), (40), (52), > 0.
-    rho : quantization density of (12) in (0, 1), or None (no quantizer: kappa = 0).
-    rbf : the grid of every network input (centres per input, range, width).
-    dt : control period in s, > 0 (used by :meth:`PredefinedTimeBackstepping.predict`).
-    reference : spec for :func:`predef_env.reference.make_reference` (None: y_r = sin t).
-    x1_includes_eta : if True, X_1 = [x_1, y_r, y_r', eta^_1]; the paper prints it without.
-    zeta_m_switch : if True, zeta_m uses the same |chi_m| < epsilon switch as zeta_s; the paper
-        prints only the >= branch of (52), so False reproduces the print literally.
-    eta_scheme : "semi_implicit" (default, positivity preserving) or "euler" (clipped at 0).
-    """
-
-    m: int = 3
-    p: float = 0.07
-    predefined_time: float = 20.0
-    a: tuple[float, ...] = (1.0, 2.0, 2.0)
-    d: tuple[float, ...] = (0.001, 0.01, 0.01)
-    lam: tuple[float, ...] = (1.0, 0.07, 0.01)
-    eta_hat0: tuple[float, ...] = (4.0, 2.0, 3.0)
-    epsilon: float = 1e-3
-    rho: float | None = 0.96
-    rbf: RBFGrid = field(default_factory=RBFGrid)
-    dt: float = 0.01
-    reference: Any = None
-    x1_includes_eta: bool = False
-    zeta_m_switch: bool = True
-    eta_scheme: str = "semi_implicit"
-
-    def __post_init__(self) -> None:
-        m = self.m
-        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
-            raise ConfigError(f"m must be an integer >= 1 (allowed range [1, inf)), got {m!r}")
-        self.m = m = int(m)
-        self.p = check_open_interval("p", self.p, 0.0, 0.5)
-        self.predefined_time = check_positive("predefined_time", self.predefined_time)
-        self.a = _float_tuple("a", self.a, m, check_positive)
-        self.d = _float_tuple("d", self.d, m, check_positive)
-        self.lam = _float_tuple("lambda", self.lam, m, check_positive)
-        self.eta_hat0 = _float_tuple("eta_hat0", self.eta_hat0, m, check_nonnegative)
-        self.epsilon = check_positive("epsilon", self.epsilon)
-        if self.rho is not None:
-            self.rho = check_open_interval("rho", self.rho, 0.0, 1.0)
-        if isinstance(self.rbf, Mapping):
-            self.rbf = _config_from_dict(RBFGrid, self.rbf, "rbf")
-        if not isinstance(self.rbf, RBFGrid):
-            raise ConfigError(f"rbf must be a mapping of RBFGrid fields, got {self.rbf!r}")
-        self.dt = check_positive("dt", self.dt)
-        make_reference(self.reference)  # validates the spec (raises ConfigError)
-        for name in ("x1_includes_eta", "zeta_m_switch"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        check_choice("eta_scheme", self.eta_scheme, ETA_SCHEMES)
-        # Derived constants must be finite/representable (extreme but "valid" inputs).
-        if not math.isfinite(self.tau1) or self.tau1 > 1e100:
-            raise ConfigError(f"p * predefined_time too small: tau1 = {self.tau1!r} overflows")
-        for i, (ai, di) in enumerate(zip(self.a, self.d)):
-            if not (1e-100 < ai < 1e100):
-                raise ConfigError(f"a[{i}] must lie in (1e-100, 1e100) (1/(2 a^2) must be "
-                                  f"finite), got {ai!r}")
-            if not (1e-100 < di < 1e100):
-                raise ConfigError(f"d[{i}] must lie in (1e-100, 1e100) (d^2 must be "
-                                  f"representable), got {di!r}")
-        for i, li in enumerate(self.lam):
-            if not (1e-100 < li < 1e100):
-                raise ConfigError(f"lambda[{i}] must lie in (1e-100, 1e100), got {li!r}")
-
-    # --- derived constants -------------------------------------------------------------
-    @property
-    def tau2(self) -> float:
-        """tau2 = pi / (p T_j), in 1/s (Lemma 1, below (24))."""
-        return math.pi / (self.p * self.predefined_time)
-
-    @property
-    def tau1(self) -> float:
-        """tau1 = (2m)^p tau2, in 1/s (below (24))."""
-        return (2.0 * self.m) ** self.p * self.tau2
-
-    @property
-    def kappa(self) -> float:
-        """kappa = (1 - rho)/(1 + rho) of the quantizer (12); 0 without quantizer."""
-        return 0.0 if self.rho is None else (1.0 - self.rho) / (1.0 + self.rho)
-
-    # --- (de)serialisation -------------------------------------------------------------
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any] | None) -> BacksteppingConfig:
-        """Build from a plain mapping (YAML key ``lambda``); unknown keys are an error."""
-        data = dict(data or {})
-        allowed = ["lambda" if f.name == "lam" else f.name for f in dataclasses.fields(cls)]
-        reject_unknown("controller config", data, allowed)
-        if "lambda" in data:
-            data["lam"] = data.pop("lambda")
-        return _config_from_dict(cls, data, "controller config")
-
-    @classmethod
-    def from_yaml(cls, path: str | Path) -> BacksteppingConfig:
-        """Load a YAML controller config (see configs/controller/paper.yaml)."""
-        return cls.from_dict(load_yaml(path))
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain mapping with the YAML key names (``lambda``), round-trips via from_dict."""
-        return {("lambda" if f.name == "lam" else f.name): to_dict(getattr(self, f.name))
-                for f in dataclasses.fields(self)}
 
 
 class PredefinedTimeBackstepping:
@@ -197,6 +60,8 @@ class PredefinedTimeBackstepping:
     The only state is eta_hat (shape (m,), or (n_envs, m) after a batched :meth:`predict`),
     initialised to ``config.eta_hat0`` (paper: (4, 2, 3)). :meth:`control_law` is pure.
     """
+
+    kind = "predefined_time"
 
     def __init__(self, config: BacksteppingConfig | Mapping[str, Any] | None = None):
         if not isinstance(config, BacksteppingConfig):
@@ -217,7 +82,7 @@ class PredefinedTimeBackstepping:
         self._k3 = tuple(self.tau1 / lam**p for lam in cfg.lam)
         self._dd = tuple(d * d for d in cfg.d)
         self._switch = tuple([True] * (m - 1) + [cfg.zeta_m_switch])
-        # Hook for variants of the same structure (agents.control.baselines.ClassicalBackstepping sets
+        # Hook for variants of the same structure (agents.control.classical.ClassicalBackstepping sets
         # these with _e1, _e2, _k3, _switch): per-step gains of the two sig^(.) terms of zeta_s
         # and the rate of the linear decay of eta^_s' (here tau2 for every step).
         self._k1s = (self._k1,) * m
@@ -243,6 +108,15 @@ class PredefinedTimeBackstepping:
     def from_dict(cls, data: Mapping[str, Any] | None) -> PredefinedTimeBackstepping:
         """Controller from a plain mapping (YAML key names)."""
         return cls(BacksteppingConfig.from_dict(data))
+
+    @classmethod
+    def for_env(cls, data: Mapping[str, Any], env: Any = None) -> PredefinedTimeBackstepping:
+        """Controller from a config mapping, for ``env`` (its plant order must equal m)."""
+        ctrl = cls.from_dict(data)
+        order = plant_order(env)
+        if order is not None and ctrl.m != order:
+            raise ConfigError(f"{cls.kind} controller: m = {ctrl.m} but the plant has order {order}")
+        return ctrl
 
     @property
     def eta_hat0(self) -> np.ndarray:

@@ -20,7 +20,7 @@ Three library functions, each behind a thin ``predef`` subcommand:
 Policy specs (:func:`load_policy`), optionally prefixed by a label, ``LABEL=SPEC``:
 
 * ``analytic``: the run config's controller (``controller`` and ``controller_overrides``);
-* a controller YAML (any ``kind`` that :func:`agents.experiments.rollout.make_controller` knows), or a run
+* a controller YAML (any ``kind`` that :func:`agents.run_config.make_controller` knows), or a run
   config YAML (then its controller is used, on the evaluated run config's environment);
 * a trained model directory or a residual-agent directory: loaded by
   ``agents.learning.training.load_policy_dir(path, env)``, which must return an object following
@@ -45,17 +45,10 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
+from agents.experiments._io import write_json
 from agents.experiments.metrics import settling_time_batch, summarize
-from agents.experiments.rollout import (
-    RunConfig,
-    Trajectory,
-    controller_dict,
-    load_run_config,
-    make_controller,
-    make_env,
-    run_episode,
-    write_json,
-)
+from agents.experiments.rollout import Trajectory, run_episode
+from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
 
 __all__ = [
@@ -111,7 +104,7 @@ def load_policy(spec: str, run_cfg: RunConfig, env: Any) -> Any:
     ``analytic`` applies the run config's ``controller_overrides``; a controller YAML is used
     as written (the run's overrides belong to the run's own controller); a run config YAML
     brings its own controller and overrides. Every controller is matched to ``env``'s dt and
-    rho by :func:`agents.experiments.rollout.make_controller`.
+    rho by :func:`agents.run_config.make_controller`.
 
     Raises :class:`~predef_env.config.ConfigError` for a spec that names nothing usable.
     """

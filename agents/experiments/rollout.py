@@ -1,7 +1,6 @@
-"""Run configs, and one episode of any policy through the environment -> a Trajectory.
+"""One episode of any policy through the environment -> a :class:`Trajectory`.
 
-A *run config* (``configs/*.yaml``) describes one closed-loop experiment: the environment
-settings, the controller, the start state and seed. :func:`run_episode` drives any object
+:func:`run_episode` drives any object
 with the SB3 ``predict`` signature (:class:`agents.policy.Policy`) through the environment
 and records everything the metrics, plots and tables need.
 """
@@ -9,102 +8,15 @@ and records everything the metrics, plots and tables need.
 from __future__ import annotations
 
 import dataclasses
-import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from predef_env import QuantizedElectromechEnv
-from predef_env.config import ConfigError, check_positive, from_dict, load_yaml, to_dict
 
-__all__ = ["RunConfig", "Trajectory", "run_episode", "make_env", "make_controller",
-           "load_run_config"]
-
-
-@dataclasses.dataclass
-class RunConfig:
-    """One closed-loop experiment.
-
-    ``controller`` is a path to a controller YAML (relative paths resolve against the run
-    config's folder) or an inline mapping. ``controller_overrides`` are applied on top.
-    The controller's period and quantizer density follow the environment (``dt``, ``rho``)
-    unless the controller config sets them differently, which is an error.
-    """
-
-    env: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-    controller: Any = "controller/paper.yaml"
-    controller_overrides: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-    x0: Sequence[float] | None = None
-    seed: int = 0
-    band: float = 0.05  # rad, for settling time and the verdicts
-    description: str = ""
-    base_dir: str = "."  # set by load_run_config; where relative paths resolve
-
-    def __post_init__(self) -> None:
-        self.band = check_positive("band", self.band)
-        if not isinstance(self.env, Mapping):
-            raise ConfigError("env must be a mapping of QuantizedElectromechEnv settings")
-
-    def with_overrides(self, env: Mapping[str, Any] | None = None,
-                       controller: Mapping[str, Any] | None = None) -> RunConfig:
-        return dataclasses.replace(self, env={**self.env, **(env or {})},
-                                   controller_overrides={**self.controller_overrides,
-                                                         **(controller or {})})
-
-
-def load_run_config(path: str | Path) -> RunConfig:
-    """Read and validate a run config YAML."""
-    path = Path(path)
-    data = load_yaml(path)
-    data.setdefault("base_dir", str(path.resolve().parent))
-    return from_dict(RunConfig, data, f"run config {path}")
-
-
-def make_env(cfg: RunConfig, **overrides: Any) -> QuantizedElectromechEnv:
-    """The environment of a run config (``overrides`` replace env settings)."""
-    return QuantizedElectromechEnv(**{**cfg.env, **overrides})
-
-
-def controller_dict(cfg: RunConfig, spec: Any = None) -> dict[str, Any]:
-    """The controller config mapping of a run config, with overrides applied."""
-    spec = cfg.controller if spec is None else spec
-    if isinstance(spec, (str, Path)):
-        path = Path(spec)
-        if not path.is_absolute():
-            candidate = Path(cfg.base_dir) / path
-            path = candidate if candidate.exists() else path
-        data = load_yaml(path)
-    elif isinstance(spec, Mapping):
-        data = dict(spec)
-    else:
-        raise ConfigError(f"controller must be a YAML path or a mapping, got {spec!r}")
-    return {**data, **cfg.controller_overrides}
-
-
-def make_controller(cfg: RunConfig, env: QuantizedElectromechEnv, spec: Any = None):
-    """The analytic controller of a run config, matched to the environment's dt and rho."""
-    from agents.control.backstepping import PredefinedTimeBackstepping
-
-    data = controller_dict(cfg, spec)
-    kind = data.pop("kind", "predefined_time")
-    data = _match_env(data, env)
-    if kind == "predefined_time":
-        return PredefinedTimeBackstepping.from_dict(data)
-    from agents.control import baselines  # noqa: PLC0415  (baselines register further kinds)
-
-    return baselines.make_baseline(kind, data, env)
-
-
-def _match_env(data: dict[str, Any], env: QuantizedElectromechEnv) -> dict[str, Any]:
-    """The controller runs at the environment's period and knows its quantizer's density.
-
-    ``dt`` in a controller file is the default period; the environment's ``dt`` replaces it
-    (so the fine-rate mode changes both). ``rho`` is the env quantizer's (None if it has none
-    or a quantizer without rho, which makes kappa = 0 in (51)).
-    """
-    return {**data, "dt": env.dt, "rho": getattr(env.quantizer, "rho", None)}
+__all__ = ["Trajectory", "run_episode"]
 
 
 @dataclasses.dataclass
@@ -221,9 +133,3 @@ def _progress(total: int, enabled: bool):
     from tqdm.auto import tqdm
 
     return tqdm(total=total, unit="step", desc="simulate", leave=False)
-
-
-def write_json(obj: Any, path: str | Path) -> None:
-    """JSON with inf/nan kept as the strings JSON can hold (Infinity, NaN)."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(to_dict(obj), indent=2, default=float) + "\n")

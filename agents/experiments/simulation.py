@@ -17,7 +17,7 @@
 
 Fine-rate mode (``dt=...``, CLI ``--dt``): the environment's period and the controller's
 period both become ``dt`` (the controller follows the environment, see
-:func:`agents.experiments.rollout.make_controller`); ``t_final`` and T_j are unchanged. It separates
+:func:`agents.run_config.make_controller`); ``t_final`` and T_j are unchanged. It separates
 sampled-data effects from the continuous-time design.
 
 Golden data for the regression test: ``python -m agents.experiments.simulation --write-golden
@@ -39,15 +39,9 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
-from agents.experiments.rollout import (
-    RunConfig,
-    Trajectory,
-    load_run_config,
-    make_controller,
-    make_env,
-    run_episode,
-    write_json,
-)
+from agents.experiments._io import write_json
+from agents.experiments.rollout import Trajectory, run_episode
+from agents.run_config import RunConfig, load_run_config, make_controller, make_env
 from predef_env.config import dump_yaml, to_dict
 
 __all__ = ["simulate", "run", "extra_metrics", "save_figures", "write_golden", "FIGURES",

@@ -211,14 +211,14 @@ class FixedSeedCycle(gym.Wrapper):
 
 
 def _run_config(cfg: Mapping[str, Any]):
-    from agents.experiments.rollout import load_run_config
+    from agents.run_config import load_run_config
 
     return load_run_config(cfg["run_config"])
 
 
 def _base_controller(cfg: Mapping[str, Any], env: Any):
     """The analytic controller of the run config (or ``cfg['controller']``), matched to env."""
-    from agents.experiments.rollout import make_controller
+    from agents.run_config import make_controller
 
     run = _run_config(cfg)
     spec = cfg.get("controller")
@@ -247,8 +247,8 @@ def eval_env_settings(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def build_env(cfg: Mapping[str, Any], residual: bool, evaluation: bool = False) -> gym.Env:
     """One wrapped training (or EvalCallback) environment for ``cfg`` (see module docstring)."""
-    from agents.experiments.rollout import make_env
     from agents.learning.residual import ResidualActionWrapper, make_rescaled_env
+    from agents.run_config import make_env
 
     run = _run_config(cfg)
     overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
@@ -559,7 +559,7 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
     import stable_baselines3
     import torch
 
-    from agents.experiments.rollout import controller_dict
+    from agents.run_config import controller_dict
 
     env0 = venv.venv.envs[0]
     base = env0.unwrapped
@@ -685,7 +685,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
     Args:
         path: the run directory (``model.zip``, ``vecnormalize.pkl``, ``resolved_config.yaml``).
         env: the environment the policy will act in; the residual base controller is built
-            for its dt and quantizer (as :func:`agents.experiments.rollout.make_controller` does). None:
+            for its dt and quantizer (as :func:`agents.run_config.make_controller` does). None:
             an environment from the saved config.
         which: "final" (model.zip) or "best" (best_model.zip, the best EvalCallback mean).
     """
@@ -707,7 +707,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
             vecnormalize = pickle.load(fh)  # a VecNormalize without its venv: stats only
     base_policy = None
     if resolved["residual_agent"]:
-        from agents.experiments.rollout import RunConfig, make_controller, make_env
+        from agents.run_config import RunConfig, make_controller, make_env
 
         run = RunConfig(env=resolved["run_config_resolved"]["env"],
                         controller=resolved["controller_resolved"])

@@ -1,10 +1,10 @@
 # Classical adaptive neural backstepping: the infinite-time design the paper improves on
-# (agents.control.baselines.ClassicalBackstepping). The paper's controller (configs/controller/paper.yaml)
+# (agents.control.classical.ClassicalBackstepping). The paper's controller (configs/controller/paper.yaml)
 # with its predefined-time terms replaced by linear ones:
 #   zeta_s  = Gamma_s + k_s chi_s            (instead of the sig^(1+2p), sig^(1-2p) terms; no epsilon switch)
 #   eta^_s' = lambda_s chi_s^2/(2 a_s^2) Phi_s^T Phi_s - sigma_s eta^_s   (Remark 6, no eta^^(1+2p) term)
 # chi_s, nu_s, u (with 1/(1 - kappa)), the RBF networks and the eta^ update are the paper's.
-# Loaded via agents.experiments.rollout.make_controller -> agents.control.baselines.make_baseline; unknown keys are an error.
+# Loaded via agents.run_config.make_controller -> agents.control.build_controller; unknown keys are an error.
 kind: classical
 m: 3
 k: [2.39, 2.39, 2.39]       # linear gains (1/s): tau1/2^(1+p) + tau2/2^(1-p) = 1.215 + 1.175, i.e. the paper's

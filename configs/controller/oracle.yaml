@@ -1,5 +1,5 @@
 # Model-based oracle: exact-model feedback linearisation designed for the sampled plant
-# (agents.control.baselines.DiscreteFeedbackLinearization), the best-achievable reference row.
+# (agents.control.oracle.DiscreteFeedbackLinearization), the best-achievable reference row.
 #   x_r, q_r from the flat inverse of the plant (y_r .. y_r''' from the observation);
 #   exact zero-order-hold discretisation of the linear part (the electrical pole, c_R dt = 2 on
 #   dawson1994, is handled exactly); the gravity term enters the error model exactly through its

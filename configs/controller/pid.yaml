@@ -1,5 +1,5 @@
 # Engineering baseline: cascaded discrete PID with y_r' and gravity feed-forward, clamping
-# anti-windup (agents.control.baselines.CascadedPID). Per control period dt:
+# anti-windup (agents.control.pid.CascadedPID). Per control period dt:
 #   v_ref = y_r' + PID_position(y_r - x1)            |v_ref| <= position.limit  (rad/s)
 #   a_ref = (N/M) sin x1 + PID_velocity(v_ref - x2)  |a_ref| <= velocity.limit  (rad/s^2, x3 = I/M)
 #   u     = PID_current(a_ref - x3)                  |u|     <= current.limit   (rad/s^3)

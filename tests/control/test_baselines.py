@@ -1,4 +1,5 @@
-"""Baseline controllers (agents.control.baselines): closed loops, accuracy, batching, configs, formulas."""
+"""Baseline controllers (agents.control classical, pid, oracle): closed loops, accuracy, batching,
+configs, formulas."""
 
 from __future__ import annotations
 
@@ -11,14 +12,15 @@ import scipy.integrate
 import scipy.linalg
 
 from agents import Policy
-from agents.control.baselines import (
+from agents.control import (
     CascadedPID,
     ClassicalBackstepping,
     ClassicalConfig,
     DiscreteFeedbackLinearization,
-    make_baseline,
+    build_controller,
 )
-from agents.experiments.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.experiments.rollout import run_episode
+from agents.run_config import load_run_config, make_controller, make_env
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, load_yaml
 from tests.conftest import ROOT
@@ -30,11 +32,11 @@ KINDS = ("classical", "pid", "oracle")
 
 
 def build(kind: str, env: QuantizedElectromechEnv, **overrides) -> object:
-    """The controller of configs/controller/<kind>.yaml, matched to env like agents.experiments.rollout."""
+    """The controller of configs/controller/<kind>.yaml, matched to env like make_controller."""
     data = load_yaml(CONTROLLERS / f"{kind}.yaml")
     data.pop("kind")
     rho = getattr(env.quantizer, "rho", None)
-    return make_baseline(kind, {**data, **overrides, "dt": env.dt, "rho": rho}, env)
+    return build_controller({**data, **overrides, "kind": kind, "dt": env.dt, "rho": rho}, env)
 
 
 def env_of(preset: str = "dawson1994", **kw) -> QuantizedElectromechEnv:
@@ -155,16 +157,16 @@ def test_batched_predict_equals_per_row(kind: str) -> None:
 ])
 def test_config_errors_name_the_key(kind: str, data: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        make_baseline(kind, data)
+        build_controller({**data, "kind": kind})
 
 
 def test_order_and_plant_checks() -> None:
     env = env_of("dawson1994")
     with pytest.raises(ConfigError, match="m = 1"):
-        make_baseline("classical", {"m": 1, "k": [1.0], "sigma": [1.0], "a": [1.0], "d": [0.1],
-                                    "lambda": [1.0], "eta_hat0": [0.0]}, env)
+        build_controller({"kind": "classical", "m": 1, "k": [1.0], "sigma": [1.0], "a": [1.0],
+                          "d": [0.1], "lambda": [1.0], "eta_hat0": [0.0]}, env)
     with pytest.raises(ConfigError, match="needs the environment"):
-        make_baseline("oracle", {"plant": "env"})
+        build_controller({"kind": "oracle", "plant": "env"})
     # "env" takes the environment's nominal plant; a different nominal plant warns.
     paper = env_of("paper")
     assert build("pid", paper, plant="env").n_over_m == pytest.approx(86.698, rel=1e-4)

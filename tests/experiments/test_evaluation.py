@@ -15,7 +15,8 @@ import pytest
 
 from agents.cli import main
 from agents.experiments import evaluation as ev
-from agents.experiments.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.experiments.rollout import run_episode
+from agents.run_config import load_run_config, make_controller, make_env
 from predef_env.config import ConfigError
 from tests.conftest import ROOT
 

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from agents import ResidualActionWrapper
-from agents.experiments.rollout import load_run_config, make_controller, make_env, run_episode
+from agents.experiments.rollout import run_episode
 from agents.learning.residual import make_rescaled_env, rescale_action
+from agents.run_config import load_run_config, make_controller, make_env
 from tests.conftest import ROOT
 
 RUN = ROOT / "configs" / "dawson1994.yaml"
