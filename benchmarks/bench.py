@@ -22,7 +22,11 @@ process:
 * SB3 PPO (MlpPolicy, 1024 env-steps per rollout, device cpu, one torch thread) training
   env-steps/s on our env and on Pendulum-v1 (one env; and 8 envs: our vector env through
   ``SB3VecEnvAdapter`` against a DummyVecEnv of Pendulum-v1), and the share of training time
-  spent inside the environment's step/reset.
+  spent inside the environment's step/reset;
+* rendering (``--render-only`` prints just this table): ``rgb_array`` frames/s of
+  ``env.render()`` on our default id after 600 steps (a full 5 s chart window), and of
+  step + render (one frame per step, as ``RecordVideo`` records), against Pendulum-v1's
+  ``render()`` in the same process (issue 10 target: >= 100 frames/s).
 
 Actions are drawn once before timing; our env's actions are u in rad/s^3, uniform in
 [-50, 50] (about the paper's steady-state level; 4000-step episodes, so the vector timings
@@ -189,6 +193,45 @@ def ppo_vec_rate(make_venv: Callable[[], object], steps: int) -> tuple[float, fl
     return steps / total, venv.seconds / total
 
 
+def render_lines(repeats: int, window_s: float) -> list[str]:
+    """Markdown lines: rgb_array frames/s of render() (and step + render), ours vs Pendulum-v1."""
+    def frames(env_id: str, with_step: bool) -> float:
+        env = gym.make(env_id, render_mode="rgb_array")
+        env.reset(seed=0)
+        acts = np.random.default_rng(0).uniform(-1.0, 1.0, (1024,) + env.action_space.shape)
+        acts = (acts * np.minimum(env.action_space.high, 50.0)).astype(env.action_space.dtype)
+        for i in range(600):  # fill the charts' trailing window
+            env.step(acts[i & 1023])
+        env.render()
+
+        def run(k: int) -> None:
+            for i in range(k):
+                if with_step:
+                    _, _, term, trunc, _ = env.step(acts[i & 1023])
+                    if term or trunc:
+                        env.reset()
+                env.render()
+
+        rate = best_rate(run, 1, repeats, window_s)
+        env.close()
+        return rate
+
+    pend = frames("Pendulum-v1", False)
+    rows = [("Pendulum-v1, render()", pend), (f"ours ({ENV_ID}), render()", frames(ENV_ID, False)),
+            ("Pendulum-v1, step + render()", frames("Pendulum-v1", True)),
+            (f"ours ({ENV_ID}), step + render()", frames(ENV_ID, True))]
+    ours = rows[1][1]
+    out = ["", "Rendering, render_mode='rgb_array' (ours: 640 x 400 frames, pygame; Pendulum-v1: "
+           "500 x 500); ratio against Pendulum-v1 render():", "",
+           "| rendering | frames/s | time per frame | ratio vs Pendulum-v1 render() |",
+           "|---|---:|---:|---:|"]
+    out += [f"| {what} | {rate:,.0f} | {_fmt_time(1.0 / rate)} | {rate / pend:.2f} |"
+            for what, rate in rows]
+    out += ["", f"Target (issue 10): >= 100 rgb_array frames/s: {ours:,.0f} "
+            f"({'met' if ours >= 100 else 'NOT met'})."]
+    return out
+
+
 def controller_rates(repeats: int, window_s: float) -> list[tuple[str, int, float]]:
     """control_law calls/s: one state, and one batched call over 4096 states (states/s)."""
     try:
@@ -299,12 +342,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="shorter windows and training runs")
     parser.add_argument("--write", metavar="PATH", help="also write the Markdown report to PATH "
                         "(docs/PERFORMANCE.md)")
+    parser.add_argument("--render-only", action="store_true",
+                        help="only the rendering frames/s table (printed)")
     args = parser.parse_args(argv)
     quick = args.quick
     warnings.filterwarnings("ignore")
     repeats, window = (3, 0.1) if quick else (15, 0.15)
     lines = [f"Machine: {machine()}", ""]
     print(lines[0], flush=True)
+    if args.render_only:
+        print("\n".join(render_lines(repeats, window)))
+        return
 
     import torch
 
@@ -375,6 +423,7 @@ def main(argv: list[str] | None = None) -> None:
               "|---|---:|---:|---:|---:|"]
     for what, n, rate, share in ppo_rows:
         lines.append(f"| {what} | {n} | {rate:,.0f} | {100 * share:.0f}% | {rate / ppo_pend:.2f} |")
+    lines += render_lines(repeats, window)
     lines += ["", "Env ratios: rate / (Pendulum-v1 gymnasium.make env-steps/s). Controller rows: "
               "control_law calls (or states) per s over the same Pendulum env-steps/s."]
     single = rows[1][2] / pend
