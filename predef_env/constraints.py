@@ -52,11 +52,15 @@ import numpy as np
 
 from predef_env.config import ConfigError, check_choice, check_nonnegative, check_positive
 
-__all__ = ["ConstraintConfig", "CONSTRAINT_NAMES", "CONSTRAINT_MODES", "constraint_values",
+__all__ = ["ConstraintConfig", "CONSTRAINT_NAMES", "CONSTRAINT_MODES", "INFO_DTYPES", "constraint_values",
            "violation_degree", "monitor", "constrained_reward"]
 
 CONSTRAINT_NAMES = ("current", "voltage", "speed")
 CONSTRAINT_MODES = ("off", "penalize", "terminate")
+
+#: info keys of the monitor and their dtypes (the vector env's (N,) arrays).
+INFO_DTYPES = {"constraint_current": np.float64, "constraint_voltage": np.float64,
+               "constraint_speed": np.float64, "constraint_violated": np.bool_}
 
 SUPPLY_VOLTAGE = 24.0  # V (issue 10; configs/train/dawson1994_v24.yaml)
 _R, _K_B = 5.0, 0.9  # Ohm, V s/rad (Table 1; equal in both presets)

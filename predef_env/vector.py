@@ -52,6 +52,8 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from predef_env.config import ConfigError, check_choice, from_dict
+from predef_env.constraints import INFO_DTYPES as _CONSTRAINT_DTYPES
+from predef_env.constraints import constrained_reward, monitor
 from predef_env.env import (
     RENDER_MODES,
     EnvConfig,
@@ -169,6 +171,17 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self._switches = np.zeros(n, dtype=np.int64)
         self._phase = np.zeros(n)
         self._integrators = [env._integrator] * n if self._randomized else None
+        # Per-row constants of the true plant (env._set_episode_plant): M, L for the
+        # constraint monitor, u per unit action and the q observation factor.
+        self._row_M, self._row_L = np.full(n, env._M), np.full(n, env._L)
+        self._row_upa = np.full(n, env._u_per_a)
+        self._row_qf = np.full(n, env._q_factor) if env._fraction else None
+        self._a_max = env._a_max
+        self._constraint_mode = env.constraint_mode
+        self._info_dtypes = dict(_INFO_DTYPES)
+        if env.constraint_mode != "off":
+            self._info_dtypes.update(_CONSTRAINT_DTYPES)
+        self._queue = np.zeros((n, env.dead_time_steps)) if env.dead_time_steps else None
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._obs = np.zeros((n, len(self.obs_index)), dtype=np.float32)
         self._needs_reset = True
@@ -276,7 +289,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             out = [self._envs[i].reset(seed=None if seeds is None else seeds[i],
                                        options=None if x0_rows is None else {"x0": x0_rows[j]})
                    for j, i in enumerate(idx.tolist())]
-            return np.stack([o for o, _ in out]), _stack_infos([inf for _, inf in out])
+            return (np.stack([o for o, _ in out]),
+                    _stack_infos([inf for _, inf in out], self._info_dtypes))
         env, m = self._env, self.order
         x0 = np.empty((len(idx), m))
         for j, i in enumerate(idx.tolist()):
@@ -287,6 +301,9 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             x0[j] = env._draw_episode(self._rngs[i], opts)
             if self._randomized:
                 self._integrators[i] = env._integrator
+                self._row_M[i], self._row_L[i], self._row_upa[i] = env._M, env._L, env._u_per_a
+                if self._row_qf is not None:
+                    self._row_qf[i] = env._q_factor
             if self._ref_kind == "random":
                 cur = env.reference._current
                 self._ref_a[i], self._ref_w[i], self._ref_ph[i] = (cur.amplitudes, cur.omegas,
@@ -299,6 +316,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self._k[idx] = 0
         self._q[idx] = 0.0
         self._switches[idx] = 0
+        if self._queue is not None:
+            self._queue[idx] = 0.0
         fresh = self.quantizer.init_batch(len(idx))
         for key, value in fresh.items():
             self._qstate[key][idx] = value
@@ -309,6 +328,9 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         false = np.zeros(len(idx), dtype=np.bool_)
         info = step_info(zeros.copy(), zeros.copy(), zeros.copy(), x0[:, 0] - yr[0], yr[0].copy(),
                          np.zeros(len(idx), dtype=np.int64), false, false.copy())
+        if self._constraint_mode != "off":
+            info.update(monitor(x0[:, 1], x0[:, 2], zeros, self._row_M[idx], self._row_L[idx],
+                                self.config.constraints))
         return obs, info
 
     # --- step ----------------------------------------------------------------------------
@@ -358,7 +380,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             for i in idx.tolist():
                 final_obs[i] = obs[i].copy()
             final_info = {key: np.where(done, info[key], np.zeros((), info[key].dtype))
-                          for key in _INFO_DTYPES}
+                          for key in self._info_dtypes}
             obs[idx], rinfo = self._reset_rows(idx, None, None)
             for key, value in rinfo.items():
                 info[key][idx] = value
@@ -374,10 +396,20 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
     def _step_arrays(self, u: np.ndarray, pending: np.ndarray, any_pending: bool) -> tuple:
         """Step all rows with the batched kernels (rows in ``pending`` give placeholders)."""
         with np.errstate(all="ignore"):  # ended (possibly non-finite) rows being replaced
-            clipped = np.abs(u) > self.u_max
-            u = np.clip(u, -self.u_max, self.u_max)
+            clipped = np.abs(u) > self._a_max
+            u = np.clip(u, -self._a_max, self._a_max)
+            if self._row_qf is not None:  # action_units "supply_fraction": a -> u (rad/s^3)
+                u = u * self._row_upa
             q = self.quantizer.batch(u, self._qstate)
-            self._switches += q != self._q
+            if self._queue is None:
+                self._switches += q != self._q
+            else:  # dead time: the plant gets the oldest queued Q(u)
+                queue = self._queue
+                self._switches += q != queue[:, -1]
+                applied = queue[:, 0].copy()
+                queue[:, :-1] = queue[:, 1:]
+                queue[:, -1] = q
+                q = applied
             x_in = np.where(pending[:, None], 0.0, self._x) if any_pending else self._x
             x = self._advance(x_in, q)
             self._k += 1
@@ -393,13 +425,23 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             e = np.where(np.isfinite(x0), x0 - yr[0], np.inf)
             t = k * self.dt
             reward = task_reward(e, u, t, diverged, self.config.reward, self.T)
-            truncated = (k >= self.n_steps) & ~diverged
+            terminated = diverged.copy()
+            if self._constraint_mode != "off":
+                degrees = monitor(x[:, 1], x[:, 2], u, self._row_M, self._row_L,
+                                  self.config.constraints)
+                reward, terminated = constrained_reward(reward, terminated, degrees,
+                                                        self._constraint_mode,
+                                                        self.config.constraints)
+            truncated = (k >= self.n_steps) & ~terminated
             skip = pending if any_pending else None
-            obs = self._observation(x, yr, k, q, None, diverged, skip)
+            qo = q if self._row_qf is None else q * self._row_qf
+            obs = self._observation(x, yr, k, qo, None, terminated, skip)
         # Fresh arrays: later resets write into the env's own q, x and switch counts in place.
         info = step_info(t, u, q.copy(), x0 - yr[0], yr[0].copy(), self._switches.copy(), diverged,
                          clipped)
-        return obs, reward, diverged.copy(), truncated, info
+        if self._constraint_mode != "off":
+            info.update(degrees)
+        return obs, reward, terminated, truncated, info
 
     def _step_loop(self, u: np.ndarray, pending: np.ndarray) -> tuple:
         """Step each single env in turn (rows in ``pending`` give placeholders)."""
@@ -411,7 +453,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         for i, env in enumerate(self._envs):
             if not pending[i]:
                 obs[i], reward[i], terminated[i], truncated[i], infos[i] = env.step(u[i:i + 1])
-        return obs, reward, terminated, truncated, _stack_infos(infos)
+        return obs, reward, terminated, truncated, _stack_infos(infos, self._info_dtypes)
 
     def _advance(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
         """States after one period with Q(u) and the load disturbance held (the shared kernel)."""
@@ -553,17 +595,19 @@ def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def _stack_infos(infos: Sequence[dict[str, Any] | None]) -> dict[str, np.ndarray]:
+def _stack_infos(infos: Sequence[dict[str, Any] | None],
+                 dtypes: Mapping[str, Any] = _INFO_DTYPES) -> dict[str, np.ndarray]:
     """Single-env infos as (n,) arrays of the vector dtypes (None: a zero placeholder row)."""
     return {key: np.array([0 if inf is None else inf[key] for inf in infos], dtype=dtype)
-            for key, dtype in _INFO_DTYPES.items()}
+            for key, dtype in dtypes.items()}
 
 
 def _scatter(info: dict[str, np.ndarray], idx: np.ndarray, n: int) -> dict[str, np.ndarray]:
     """Infos of rows idx as (n,) arrays, zero elsewhere (as SyncVectorEnv with reset_mask)."""
     out = {}
     for key, value in info.items():
-        full = np.zeros(n, dtype=_INFO_DTYPES.get(key, np.asarray(value).dtype))
+        full = np.zeros(n, dtype={**_INFO_DTYPES, **_CONSTRAINT_DTYPES}.get(
+            key, np.asarray(value).dtype))
         full[idx] = value
         out[key] = full
     return out
