@@ -26,6 +26,12 @@ def command(name: str, help: str):
     return wrap
 
 
+def add_config_and_out(p: argparse.ArgumentParser) -> None:
+    """The two options every experiment subcommand takes: ``--config`` and ``--out``."""
+    p.add_argument("--config", required=True, help="run config YAML (configs/*.yaml)")
+    p.add_argument("--out", required=True, help="output folder")
+
+
 def _add_info(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant", default="paper", help="plant preset (paper, dawson1994)")
     p.add_argument("--no-quantizer", action="store_true", help="without the quantizer")
@@ -61,7 +67,11 @@ def build_parser() -> argparse.ArgumentParser:
 # The modules whose subcommands ``predef`` offers (each registers through :func:`command`).
 SUBCOMMAND_MODULES = (
     "agents.experiments.simulation",
-    "agents.experiments.evaluation",
+    "agents.experiments.evaluate",
+    "agents.experiments.montecarlo",
+    "agents.experiments.compare",
+    "agents.experiments.tj_sweep",
+    "agents.experiments.bound",
     "agents.learning.training",
 )
 

@@ -21,7 +21,8 @@ from agents.control.kinds import build_controller
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, check_positive, from_dict, load_yaml
 
-__all__ = ["RunConfig", "load_run_config", "make_env", "controller_dict", "make_controller"]
+__all__ = ["RunConfig", "load_run_config", "resolve_run_config", "make_env", "controller_dict",
+           "make_controller"]
 
 
 @dataclasses.dataclass
@@ -98,3 +99,10 @@ def _match_env(data: dict[str, Any], env: QuantizedElectromechEnv) -> dict[str, 
     or a quantizer without rho, which makes kappa = 0 in (51)).
     """
     return {**data, "dt": env.dt, "rho": getattr(env.quantizer, "rho", None)}
+
+
+def resolve_run_config(run_cfg: RunConfig | str | Path) -> tuple[RunConfig, str | None]:
+    """A RunConfig and the path it came from (None when given as an object)."""
+    if isinstance(run_cfg, RunConfig):
+        return run_cfg, None
+    return load_run_config(run_cfg), str(run_cfg)

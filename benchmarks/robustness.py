@@ -32,7 +32,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.experiments.evaluation import (
+from agents.experiments.compare import (
     COMPARE_COLUMNS,
     TRUNCATED_METRICS,
     compare,

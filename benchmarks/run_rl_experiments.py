@@ -197,7 +197,8 @@ def eval_commands(policy: str, cfg: str, out: Path) -> list[list[str]]:
 def evaluate_one(policy: str, cfg: str, out: Path) -> int:
     """``predef evaluate`` and ``predef montecarlo`` of one policy, in this process (the same
     library calls as the commands of :func:`eval_commands`, without two interpreter starts)."""
-    from agents.experiments.evaluation import evaluate, montecarlo
+    from agents.experiments.evaluate import evaluate
+    from agents.experiments.montecarlo import montecarlo
 
     rel = str(out.relative_to(ROOT))
     for cmd in eval_commands(policy, cfg, out):

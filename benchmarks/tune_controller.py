@@ -76,7 +76,7 @@ def start_states(n: int, seed: int, norm_range: tuple[float, float] = NORM_RANGE
     on ``eta_range`` per component, drawn in that order from default_rng(SeedSequence(seed)).
     """
     try:  # the harness's own draw, when the evaluation module is there
-        from agents.experiments.evaluation import montecarlo_start_states
+        from agents.experiments.montecarlo import montecarlo_start_states
 
         return montecarlo_start_states(n, seed, m, norm_range, eta_range)
     except ImportError:

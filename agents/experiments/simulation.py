@@ -40,17 +40,14 @@ import numpy as np
 
 from agents.cli import command
 from agents.experiments._io import write_json
+from agents.experiments.plots import save_figures
 from agents.experiments.rollout import Trajectory, run_episode
 from agents.run_config import RunConfig, load_run_config, make_controller, make_env
 from predef_env.config import dump_yaml, to_dict
 
-__all__ = ["simulate", "run", "extra_metrics", "save_figures", "write_golden", "FIGURES",
-           "GOLDEN_KEYS"]
+__all__ = ["simulate", "run", "extra_metrics", "write_golden", "GOLDEN_KEYS"]
 
-FIGURES = ("fig3_tracking_error.png", "fig4_x1_yr.png", "fig5_x2.png", "fig6_x3.png",
-           "fig7_eta_hat.png", "fig8_u_q.png", "overview.png")
 CSV_MAX_ROWS = 50_000  # fine-rate runs: the CSV is decimated to at most this many rows
-PLOT_MAX_POINTS = 8_000  # per curve; longer curves are drawn as a min/max envelope
 GOLDEN_KEYS = ("t", "x", "e", "u", "q", "eta_hat")
 GOLDEN_CONFIG = "configs/paper.yaml"
 GOLDEN_T_FINAL = 2.0  # s
@@ -214,112 +211,6 @@ def extra_metrics(traj: Trajectory, env: Any, ctl: Any) -> dict[str, Any]:
     return res
 
 
-# --------------------------------------------------------------------------- figures
-
-
-def _envelope(t: np.ndarray, y: np.ndarray, n_max: int = PLOT_MAX_POINTS):
-    """(t, y) decimated for plotting: a min/max envelope per bin when longer than n_max."""
-    n = len(y)
-    if n <= n_max:
-        return t[:n], y
-    k = math.ceil(n / (n_max // 2))
-    nb = n // k
-    yb = y[:nb * k].reshape(nb, k)
-    tb = t[:nb * k].reshape(nb, k)[:, 0]
-    tt = np.repeat(tb, 2)
-    yy = np.column_stack([yb.min(axis=1), yb.max(axis=1)]).ravel()
-    return tt, yy
-
-
-def _mark_T(ax, T: float) -> None:
-    ax.axvline(T, color="0.4", ls="--", lw=0.8)
-    ymin, ymax = ax.get_ylim()
-    ax.text(T, ymax, " $T_j$", va="top", ha="left", fontsize=7, color="0.3")
-    ax.set_ylim(ymin, ymax)
-
-
-def _panels(traj: Trajectory):
-    """The six panels of Figs. 3-8 as (name, title, ylabel, draw(ax))."""
-    t, T = traj.t, traj.predefined_time
-    tu = traj.t[:len(traj.u)]
-
-    def fig3(ax):
-        ax.plot(*_envelope(t, traj.e), lw=0.8, color="C0", label="$e = x_1 - y_r$")
-        ax.axhspan(-0.05, 0.05, color="C2", alpha=0.15, lw=0, label="±0.05 rad")
-        ax.legend(fontsize=7, loc="upper right")
-
-    def fig4(ax):
-        ax.plot(*_envelope(t, traj.x[:, 0]), lw=0.8, label="$x_1$")
-        ax.plot(*_envelope(t, traj.yr), lw=0.8, ls="--", label="$y_r$")
-        ax.legend(fontsize=7, loc="upper right")
-
-    def fig5(ax):
-        ax.plot(*_envelope(t, traj.x[:, 1]), lw=0.8, color="C1")
-
-    def fig6(ax):
-        ax.plot(*_envelope(t, traj.x[:, 2]), lw=0.8, color="C3")
-
-    def fig7(ax):
-        if traj.eta_hat is None:
-            return
-        for i in range(traj.eta_hat.shape[1]):
-            ax.plot(*_envelope(t, traj.eta_hat[:, i]), lw=0.8, label=f"$\\hat\\eta_{i + 1}$")
-        ax.legend(fontsize=7, loc="upper right")
-
-    def fig8(ax):
-        ax.plot(*_envelope(tu, traj.u), lw=0.8, label="$u$")
-        ax.plot(*_envelope(tu, traj.q), lw=0.6, ls="--", label="$Q(u)$")
-        ax.set_yscale("symlog", linthresh=10.0)
-        ax.legend(fontsize=7, loc="upper right")
-
-    del T
-    return [("fig3_tracking_error.png", "Fig. 3: tracking error", "e (rad)", fig3),
-            ("fig4_x1_yr.png", "Fig. 4: $x_1$ and $y_r$", "rad", fig4),
-            ("fig5_x2.png", "Fig. 5: $x_2$", "rad/s", fig5),
-            ("fig6_x3.png", "Fig. 6: $x_3$", "rad/s$^2$", fig6),
-            ("fig7_eta_hat.png", "Fig. 7: adaptive estimates", "$\\hat\\eta$", fig7),
-            ("fig8_u_q.png", "Fig. 8: $u$ and $Q(u)$ (symlog)", "rad/s$^3$", fig8)]
-
-
-def save_figures(traj: Trajectory, out_dir: str | Path, title: str = "", dpi: int = 80) -> list[Path]:
-    """Write the six figures of the paper's layout and ``overview.png``; returns the paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    paths = []
-    panels = _panels(traj)
-    T = traj.predefined_time
-    sub = f"dt = {traj.dt:g} s"
-    for name, ttl, ylab, draw in panels:
-        fig, ax = plt.subplots(figsize=(6.0, 3.2))
-        draw(ax)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(ylab)
-        ax.set_title(f"{ttl}  [{sub}]", fontsize=9)
-        ax.grid(alpha=0.3)
-        _mark_T(ax, T)
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=dpi)
-        plt.close(fig)
-        paths.append(out / name)
-    fig, axes = plt.subplots(3, 2, figsize=(10.0, 8.0))
-    for ax, (_, ttl, ylab, draw) in zip(axes.ravel(), panels):
-        draw(ax)
-        ax.set_title(ttl, fontsize=9)
-        ax.set_ylabel(ylab)
-        ax.grid(alpha=0.3)
-        _mark_T(ax, T)
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
-    fig.suptitle(f"{title}  [{sub}]", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out / "overview.png", dpi=dpi)
-    plt.close(fig)
-    paths.append(out / "overview.png")
-    return paths
 
 
 # --------------------------------------------------------------------------- golden data

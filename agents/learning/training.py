@@ -2,8 +2,10 @@
 
 ``predef train --algo {ppo,sac,td3} [--residual] [--config configs/train/ALGO.yaml]
 --timesteps N --seed S --out DIR`` calls :func:`train`; the evaluation harness loads a run
-directory with :func:`load_policy_dir`, which returns a :class:`~agents.policy.Policy` on
-*raw* observations.
+directory with :func:`agents.learning.loader.load_policy_dir`, which returns a
+:class:`~agents.policy.Policy` on *raw* observations. Config loading is
+:mod:`agents.learning.config`, the wrapped environments :mod:`agents.learning.envs`, the
+models :mod:`agents.learning.model`, the callbacks :mod:`agents.learning.callbacks`.
 
 The training stack (one environment; ``n_envs`` copies in a ``DummyVecEnv``)::
 
@@ -22,9 +24,10 @@ truncation is bootstrapped by SB3 (``TimeLimit.truncated``), i.e. treated as an
 infinite-horizon task. The residual base controller keeps its own clock (it never reads t).
 
 Residual agents start *at* the analytic controller: the final actor layer is zero, so the
-deterministic action is exactly 0 and u = u_base (:func:`check_zero_initial_action`);
-exploration noise starts small (PPO ``log_std_init``, SAC log-std bias, TD3 action noise);
-``warmup_steps`` holds the actor fixed while the critic learns (:class:`ActorFreezeCallback`).
+deterministic action is exactly 0 and u = u_base
+(:func:`~agents.learning.model.check_zero_initial_action`); exploration noise starts small
+(PPO ``log_std_init``, SAC log-std bias, TD3 action noise); ``warmup_steps`` holds the actor
+fixed while the critic learns (:class:`~agents.learning.callbacks.ActorFreezeCallback`).
 Off-policy residual agents use a small ``learning_starts``: SB3 fills it with *uniform*
 random actions, i.e. +-scale residuals.
 
@@ -40,10 +43,8 @@ Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` sta
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
-import pickle
 import platform
 import time
 from collections.abc import Mapping, Sequence
@@ -51,396 +52,17 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
-from gymnasium import spaces
 
 from agents.cli import command
-from agents.paths import CONFIG_DIR, PROJECT_ROOT
-from predef_env.config import ConfigError, dump_yaml, load_yaml, reject_unknown
+from agents.learning.config import ALGOS, load_train_config, train_run_config
+from agents.learning.envs import FixedSeedCycle, build_env, feature_names
+from agents.learning.model import check_zero_initial_action, hyperparams, make_model
+from agents.run_config import controller_dict
+from predef_env.config import ConfigError, dump_yaml
 
-__all__ = [
-    "ALGOS",
-    "load_train_config",
-    "train",
-    "load_policy_dir",
-    "LearnedPolicy",
-    "SelectObservation",
-    "FixedSeedCycle",
-    "eval_env_settings",
-    "make_model",
-    "zero_init_final_layer",
-    "check_zero_initial_action",
-    "build_env",
-]
+__all__ = ["train"]
 
-ALGOS = ("ppo", "sac", "td3")
-DEFAULT_TRAIN_DIR = CONFIG_DIR / "train"
-DEFAULT_RUN_CONFIG = CONFIG_DIR / "dawson1994.yaml"
 
-_TOP_KEYS = ("algo", "description", "run_config", "controller", "n_timesteps", "n_envs",
-             "env_overrides", "eval_env_overrides", "obs_exclude", "normalize", "scratch",
-             "residual", "hyperparams", "eval", "checkpoint_freq", "torch_threads")
-_NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
-_SCRATCH_KEYS = ("u_limit", "hyperparams")
-_RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "zero_init",
-                  "log_std_init", "noise_std", "warmup_steps", "hyperparams")
-_EVAL_KEYS = ("freq", "n_episodes", "seeds")
-_ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
-                "gelu": "GELU", "silu": "SiLU"}
-
-
-# --- config --------------------------------------------------------------------------------
-def _deep_update(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for key, value in new.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = _deep_update(dict(out[key]), value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
-_FLOAT_RE = None
-
-
-def _numbers(value: Any) -> Any:
-    """Turn numeric strings into floats, recursively (YAML 1.1 reads ``1e-3`` as a string)."""
-    global _FLOAT_RE
-    if _FLOAT_RE is None:
-        import re
-
-        _FLOAT_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
-    if isinstance(value, str) and _FLOAT_RE.match(value.strip()):
-        return float(value)
-    if isinstance(value, Mapping):
-        return {k: _numbers(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_numbers(v) for v in value]
-    return value
-
-
-def _set_dotted(cfg: dict[str, Any], dotted: str, value: Any) -> None:
-    keys = dotted.split(".")
-    node = cfg
-    for key in keys[:-1]:
-        node = node.setdefault(key, {})
-        if not isinstance(node, dict):
-            raise ConfigError(f"cannot set {dotted!r}: {key!r} is not a mapping")
-    node[keys[-1]] = value
-
-
-def load_train_config(algo: str, config_path: str | Path | None = None,
-                      overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Read ``configs/train/ALGO.yaml`` (or ``config_path``), check keys, apply overrides.
-
-    ``overrides`` maps dotted keys (``"hyperparams.learning_rate"``, ``"residual.scale"``) to
-    values. ``run_config`` and ``controller`` are resolved relative to the YAML's folder.
-    """
-    if algo not in ALGOS:
-        raise ConfigError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
-    path = Path(config_path) if config_path is not None else DEFAULT_TRAIN_DIR / f"{algo}.yaml"
-    cfg = load_yaml(path)
-    for dotted, value in (overrides or {}).items():
-        _set_dotted(cfg, dotted, value)
-    cfg = _numbers(cfg)
-    reject_unknown(f"train config {path}", cfg, _TOP_KEYS)
-    if cfg.setdefault("algo", algo) != algo:
-        raise ConfigError(f"{path} is for algo {cfg['algo']!r}, not {algo!r}")
-    for key, allowed in (("normalize", _NORMALIZE_KEYS), ("scratch", _SCRATCH_KEYS),
-                         ("residual", _RESIDUAL_KEYS), ("eval", _EVAL_KEYS)):
-        cfg[key] = dict(cfg.get(key) or {})
-        reject_unknown(f"train config {path}: {key}", cfg[key], allowed)
-    base_dir = path.resolve().parent
-    run_config = cfg.get("run_config") or DEFAULT_RUN_CONFIG
-    cfg["run_config"] = str(_resolve(run_config, base_dir))
-    if cfg.get("controller") is not None and isinstance(cfg["controller"], str):
-        cfg["controller"] = str(_resolve(cfg["controller"], base_dir))
-    cfg.setdefault("n_envs", 1)
-    cfg.setdefault("env_overrides", {})
-    cfg.setdefault("eval_env_overrides", {})
-    cfg.setdefault("obs_exclude", ["t_over_T"])
-    cfg.setdefault("hyperparams", {})
-    cfg.setdefault("checkpoint_freq", 25_000)
-    cfg.setdefault("torch_threads", 1)
-    cfg["config_path"] = str(path.resolve())
-    return cfg
-
-
-def _resolve(p: str | Path, base_dir: Path) -> Path:
-    p = Path(p)
-    if p.is_absolute():
-        return p
-    for root in (base_dir, PROJECT_ROOT, Path.cwd()):
-        if (root / p).exists():
-            return (root / p).resolve()
-    return (base_dir / p).resolve()
-
-
-# --- environment -----------------------------------------------------------------------------
-class SelectObservation(gym.ObservationWrapper):
-    """Keep the observation entries ``keep`` (indices into a Box observation), in order."""
-
-    def __init__(self, env: gym.Env, keep: Sequence[int]):
-        super().__init__(env)
-        self.keep = np.asarray(keep, dtype=np.int64)
-        space = env.observation_space
-        self.observation_space = spaces.Box(space.low[self.keep], space.high[self.keep],
-                                            dtype=space.dtype)
-
-    def observation(self, observation: np.ndarray) -> np.ndarray:
-        return np.asarray(observation)[self.keep]
-
-
-class FixedSeedCycle(gym.Wrapper):
-    """Every ``reset()`` without a seed uses the next seed of ``seeds`` (cyclically).
-
-    Gives the EvalCallback the same held-out episodes at every evaluation, so its learning
-    curve compares like with like.
-    """
-
-    def __init__(self, env: gym.Env, seeds: Sequence[int]):
-        super().__init__(env)
-        self.seeds = [int(s) for s in seeds]
-        self._i = 0
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is None:
-            seed = self.seeds[self._i % len(self.seeds)]
-            self._i += 1
-        return self.env.reset(seed=seed, options=options)
-
-
-def _run_config(cfg: Mapping[str, Any]):
-    from agents.run_config import load_run_config
-
-    return load_run_config(cfg["run_config"])
-
-
-def _base_controller(cfg: Mapping[str, Any], env: Any):
-    """The analytic controller of the run config (or ``cfg['controller']``), matched to env."""
-    from agents.run_config import make_controller
-
-    run = _run_config(cfg)
-    spec = cfg.get("controller")
-    return make_controller(run, env.unwrapped, spec)
-
-
-def feature_names(cfg: Mapping[str, Any], base_env: Any, residual: bool) -> tuple[list[str], list[int]]:
-    """Names of the agent's observation entries and their indices in the wrapped observation."""
-    names = sorted(base_env.obs_index, key=base_env.obs_index.get)
-    if residual and cfg["residual"].get("include_base_action_in_obs", False):
-        names = names + ["u_base"]
-    exclude = list(cfg.get("obs_exclude") or [])
-    unknown = sorted(set(exclude) - set(names))
-    if unknown:
-        raise ConfigError(f"obs_exclude names {unknown} not in the observation {names}")
-    keep = [i for i, n in enumerate(names) if n not in exclude]
-    return [names[i] for i in keep], keep
-
-
-def eval_env_settings(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """Env settings of evaluation: ``env_overrides`` without ``t_final`` (the run config's full
-    horizon), then ``eval_env_overrides``."""
-    out = {k: v for k, v in (cfg.get("env_overrides") or {}).items() if k != "t_final"}
-    return {**out, **(cfg.get("eval_env_overrides") or {})}
-
-
-def build_env(cfg: Mapping[str, Any], residual: bool, evaluation: bool = False) -> gym.Env:
-    """One wrapped training (or EvalCallback) environment for ``cfg`` (see module docstring)."""
-    from agents.learning.residual import ResidualActionWrapper, make_rescaled_env
-    from agents.run_config import make_env
-
-    run = _run_config(cfg)
-    overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
-    overrides["normalize_obs"] = False  # VecNormalize normalises; the base reads raw obs
-    base = make_env(run, **overrides)
-    if residual:
-        r = cfg["residual"]
-        env: gym.Env = ResidualActionWrapper(
-            base, _base_controller(cfg, base), scale=float(r.get("scale", 1e3)),
-            include_base_action_in_obs=bool(r.get("include_base_action_in_obs", False)),
-            base_obs_scale=r.get("base_obs_scale"))
-    else:
-        env = make_rescaled_env(base, cfg["scratch"].get("u_limit"))
-    _, keep = feature_names(cfg, base, residual)
-    if len(keep) != env.observation_space.shape[0]:
-        env = SelectObservation(env, keep)
-    return env
-
-
-# --- model construction ----------------------------------------------------------------------
-def _policy_kwargs(pk: Mapping[str, Any] | None) -> dict[str, Any]:
-    import torch.nn as nn
-
-    pk = dict(pk or {})
-    act = pk.get("activation_fn")
-    if isinstance(act, str):
-        name = _ACTIVATIONS.get(act.lower(), act)
-        if not hasattr(nn, name):
-            raise ConfigError(f"unknown activation_fn {act!r}; use one of {sorted(_ACTIVATIONS)}")
-        pk["activation_fn"] = getattr(nn, name)
-    return pk
-
-
-def _hyperparams(cfg: Mapping[str, Any], residual: bool) -> dict[str, Any]:
-    hp = dict(cfg.get("hyperparams") or {})
-    extra = cfg["residual" if residual else "scratch"].get("hyperparams") or {}
-    hp = _deep_update(hp, extra)
-    if residual and cfg["algo"] == "ppo" and cfg["residual"].get("log_std_init") is not None:
-        hp.setdefault("policy_kwargs", {})["log_std_init"] = float(cfg["residual"]["log_std_init"])
-    return hp
-
-
-def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
-               tb_dir: str | None = None, verbose: int = 0):
-    """The SB3 model of a (loaded) train config on ``venv``; residual agents zero-initialised."""
-    from stable_baselines3 import PPO, SAC, TD3
-    from stable_baselines3.common.noise import NormalActionNoise
-
-    algo = cfg["algo"]
-    hp = _hyperparams(cfg, residual)
-    policy = hp.pop("policy", "MlpPolicy")
-    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
-    noise_type = hp.pop("noise_type", None)
-    noise_std = hp.pop("noise_std", None)
-    if residual and cfg["residual"].get("noise_std") is not None and algo == "td3":
-        noise_type, noise_std = "normal", float(cfg["residual"]["noise_std"])
-    if noise_type is not None:
-        if noise_type != "normal":
-            raise ConfigError(f"noise_type must be 'normal', got {noise_type!r}")
-        n = venv.action_space.shape[0]
-        hp["action_noise"] = NormalActionNoise(np.zeros(n), float(noise_std) * np.ones(n))
-    cls = {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
-    model = cls(policy, venv, seed=seed, tensorboard_log=tb_dir, verbose=verbose, device="cpu", **hp)
-    if residual and cfg["residual"].get("zero_init", True):
-        zero_init_final_layer(model, cfg["residual"].get("log_std_init"))
-    return model
-
-
-def _final_actor_layers(model: Any) -> list[Any]:
-    """The Linear layers whose output is the actor's mean action (before any squashing)."""
-    import torch.nn as nn
-
-    policy = model.policy
-    if hasattr(policy, "action_net"):  # PPO / A2C
-        return [policy.action_net]
-    actor = policy.actor
-    if isinstance(actor.mu, nn.Linear):  # SAC
-        return [actor.mu]
-    linears = [m for m in actor.mu if isinstance(m, nn.Linear)]  # TD3: Linear .. Linear, Tanh
-    return [linears[-1]]
-
-
-def zero_init_final_layer(model: Any, log_std_init: float | None = None) -> None:
-    """Zero the weights and bias of the actor's final layer: the mean action is exactly 0.
-
-    SAC: also the log-std head (weight 0, bias ``log_std_init``), so the initial exploration
-    std is exp(log_std_init) everywhere. TD3: the target actor is synchronised. PPO's
-    log-std is set through ``policy_kwargs["log_std_init"]`` at construction.
-    """
-    import torch
-
-    with torch.no_grad():
-        for layer in _final_actor_layers(model):
-            layer.weight.zero_()
-            layer.bias.zero_()
-        actor = getattr(model.policy, "actor", None)
-        if actor is not None and hasattr(actor, "log_std") and log_std_init is not None:
-            if isinstance(actor.log_std, torch.nn.Linear):
-                actor.log_std.weight.zero_()
-                actor.log_std.bias.fill_(float(log_std_init))
-        target = getattr(model.policy, "actor_target", None)
-        if target is not None:
-            target.load_state_dict(model.policy.actor.state_dict())
-
-
-def check_zero_initial_action(model: Any, n: int = 256, seed: int = 0) -> float:
-    """Largest |deterministic action| of ``model`` on ``n`` random observations (want 0.0).
-
-    Observations are drawn N(0, 3^2) per entry (the scale after VecNormalize, clipped at
-    +-10), which covers far more than the initial data.
-    """
-    rng = np.random.default_rng(seed)
-    shape = model.observation_space.shape
-    obs = np.clip(rng.normal(0.0, 3.0, (n, *shape)), -10, 10).astype(np.float32)
-    action, _ = model.predict(obs, deterministic=True)
-    return float(np.max(np.abs(action)))
-
-
-# --- callbacks -------------------------------------------------------------------------------
-_LAZY: dict[str, type] = {}
-
-
-def _callback_classes() -> dict[str, type]:
-    """SB3 callback classes, defined on first use (SB3 imports torch: slow at CLI start)."""
-    if _LAZY:
-        return _LAZY
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class ActorFreezeCallback(BaseCallback):
-        """Hold the actor fixed for the first ``warmup_steps`` environment steps (critic
-        warm-up): its parameters get ``requires_grad = False``, so the optimiser skips them
-        while the critic (SAC/TD3) or value head (PPO) trains on the base policy's data."""
-
-        def __init__(self, warmup_steps: int, verbose: int = 0):
-            super().__init__(verbose)
-            self.warmup_steps = int(warmup_steps)
-            self.frozen = False
-
-        def actor_parameters(self) -> list[torch.nn.Parameter]:
-            policy = self.model.policy
-            if hasattr(policy, "action_net"):  # PPO: policy MLP, action head and log-std
-                params = list(policy.mlp_extractor.policy_net.parameters())
-                params += list(policy.action_net.parameters())
-                if isinstance(getattr(policy, "log_std", None), torch.nn.Parameter):
-                    params.append(policy.log_std)
-                return params
-            return list(policy.actor.parameters())  # SAC / TD3 (target actor follows by polyak)
-
-        def _set(self, frozen: bool) -> None:
-            for p in self.actor_parameters():
-                p.requires_grad_(not frozen)
-            self.frozen = frozen
-            self.logger.record("train/actor_frozen", float(frozen))
-
-        def _on_training_start(self) -> None:
-            if self.warmup_steps > 0:
-                self._set(True)
-
-        def _on_step(self) -> bool:
-            if self.frozen and self.num_timesteps >= self.warmup_steps:
-                self._set(False)
-            return True
-
-        def _on_rollout_end(self) -> None:  # PPO trains right after the rollout
-            if self.frozen and self.num_timesteps >= self.warmup_steps:
-                self._set(False)
-
-    class SaveVecNormalizeOnBest(BaseCallback):
-        """Save the training VecNormalize beside ``best_model.zip`` each time it is written."""
-
-        def __init__(self, path: str):
-            super().__init__(0)
-            self.path = path
-
-        def _on_step(self) -> bool:
-            vn = self.model.get_vec_normalize_env()
-            if vn is not None:
-                vn.save(self.path)
-            return True
-
-    _LAZY.update(ActorFreezeCallback=ActorFreezeCallback, SaveVecNormalizeOnBest=SaveVecNormalizeOnBest)
-    return _LAZY
-
-
-def __getattr__(name: str) -> Any:  # PEP 562: agents.learning.training.ActorFreezeCallback etc.
-    if name in ("ActorFreezeCallback", "SaveVecNormalizeOnBest"):
-        return _callback_classes()[name]
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-# --- training --------------------------------------------------------------------------------
 def _progress_bar_available() -> bool:
     try:
         import rich  # noqa: F401
@@ -479,6 +101,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+    from agents.learning.callbacks import ActorFreezeCallback, SaveVecNormalizeOnBest
+
     cfg = load_train_config(algo, config_path, overrides)
     if run_config is not None:
         cfg["run_config"] = str(Path(run_config).resolve())
@@ -493,7 +117,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     set_random_seed(seed)  # python random, numpy, torch: the one place seeds are set
 
     n_envs = int(cfg["n_envs"])
-    hp = _hyperparams(cfg, residual)
+    hp = hyperparams(cfg, residual)
     gamma = float(hp.get("gamma", 0.99))
     norm = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0,
             **cfg["normalize"]}
@@ -519,19 +143,18 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     if residual and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
         raise RuntimeError(f"residual agent's initial deterministic action is {initial_action}, not 0")
 
-    classes = _callback_classes()
     eval_freq = max(int(ev.get("freq", 10_000)) // n_envs, 1)
     callbacks = [
         EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),
                      best_model_save_path=str(out), deterministic=True, verbose=0,
-                     callback_on_new_best=classes["SaveVecNormalizeOnBest"](
+                     callback_on_new_best=SaveVecNormalizeOnBest(
                          str(out / "vecnormalize_best.pkl"))),
         CheckpointCallback(save_freq=max(int(cfg["checkpoint_freq"]) // n_envs, 1),
                            save_path=str(out / "checkpoints"), save_vecnormalize=True),
     ]
     warmup = int(cfg["residual"].get("warmup_steps", 0)) if residual else 0
     if warmup > 0:
-        callbacks.append(classes["ActorFreezeCallback"](warmup))
+        callbacks.append(ActorFreezeCallback(warmup))
 
     resolved = _resolved(cfg, residual, timesteps, seed, venv, eval_seeds, n_eval, hp)
     dump_yaml(resolved, out / "resolved_config.yaml")
@@ -559,12 +182,11 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
     import stable_baselines3
     import torch
 
-    from agents.run_config import controller_dict
 
     env0 = venv.venv.envs[0]
     base = env0.unwrapped
     names, keep = feature_names(cfg, base, residual)
-    run = _run_config(cfg)
+    run = train_run_config(cfg)
     out = {k: v for k, v in cfg.items() if k not in ("hyperparams",)}
     out.update({
         "residual_agent": residual, "seed": seed, "timesteps": timesteps,
@@ -587,134 +209,6 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
     else:
         out["u_limit_resolved"] = float(env0.get_wrapper_attr("u_limit"))
     return out
-
-
-# --- loading ---------------------------------------------------------------------------------
-class LearnedPolicy:
-    """A trained SB3 agent as a :class:`~agents.policy.Policy` on raw observations.
-
-    ``predict(obs)``: select the training features, (residual) call the base controller once
-    on the raw observation and append its scaled action if trained so, normalise with the
-    saved VecNormalize statistics, run the network (deterministic by default), and map the
-    agent's a in [-1, 1] to u (rad/s^3): ``u_base + scale a`` (residual) or the
-    ``RescaleAction`` map onto [-u_limit, u_limit] (from scratch). ``reset(seed)`` resets the
-    base controller. ``eta_hat`` exposes the base controller's estimates (residual only).
-    """
-
-    def __init__(self, model: Any, vecnormalize: Any, resolved: Mapping[str, Any],
-                 base_policy: Any = None):
-        self.model = model
-        self.vecnormalize = vecnormalize
-        self.resolved = dict(resolved)
-        self.base_policy = base_policy
-        self.residual = bool(resolved["residual_agent"])
-        self.keep = np.asarray(resolved["feature_indices"], dtype=np.int64)
-        self.obs_dim = int(resolved["obs_dim"])
-        if self.residual:
-            r = resolved["residual_resolved"]
-            self.scale = float(r["scale"])
-            self.include_base = bool(r["include_base_action_in_obs"])
-            self.base_obs_scale = float(r["base_obs_scale"])
-            self.u_max = float(resolved["env_resolved"]["u_max_resolved"])
-        else:
-            self.u_limit = float(resolved["u_limit_resolved"])
-
-    @property
-    def eta_hat(self) -> np.ndarray:
-        """The base controller's eta_hat (AttributeError for agents without a base)."""
-        if self.base_policy is None or not hasattr(self.base_policy, "eta_hat"):
-            raise AttributeError("eta_hat: this policy has no adaptive base controller")
-        return self.base_policy.eta_hat
-
-    @eta_hat.setter
-    def eta_hat(self, value: np.ndarray) -> None:  # the Monte Carlo harness sets eta_hat0
-        if self.base_policy is None or not hasattr(self.base_policy, "eta_hat"):
-            raise AttributeError("eta_hat: this policy has no adaptive base controller")
-        self.base_policy.eta_hat = value
-
-    def reset(self, seed: int | None = None) -> None:
-        if self.base_policy is not None and hasattr(self.base_policy, "reset"):
-            self.base_policy.reset(seed)
-
-    def features(self, obs: np.ndarray, u_base: np.ndarray | None) -> np.ndarray:
-        """The network's (normalised) input for raw observations ``obs`` (n, obs_dim)."""
-        full = obs
-        if self.residual and self.include_base:
-            extra = np.clip(u_base, -self.u_max, self.u_max) / self.base_obs_scale
-            full = np.concatenate([obs, extra.astype(np.float32)], axis=1)
-        feat = full[:, self.keep].astype(np.float32)
-        if self.vecnormalize is not None and self.vecnormalize.norm_obs:
-            feat = self.vecnormalize.normalize_obs(feat).astype(np.float32)
-        return feat
-
-    def predict(self, observation: np.ndarray, state: Any = None,
-                episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        obs2 = obs.reshape(1, -1) if single else obs
-        if obs2.ndim != 2 or obs2.shape[1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or (n, {self.obs_dim}) "
-                             f"(the raw environment observation), got {obs.shape}")
-        u_base = None
-        if self.residual:
-            raw = obs if single else obs2
-            es = episode_start if not single else None
-            if single and episode_start is not None and np.any(episode_start):
-                self.reset()
-            ub, _ = self.base_policy.predict(raw, state=None, episode_start=es, deterministic=True)
-            u_base = np.asarray(ub, dtype=np.float64).reshape(-1, 1)
-        a, _ = self.model.predict(self.features(obs2, u_base), deterministic=deterministic)
-        a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
-        if self.residual:
-            u = (u_base + self.scale * a).astype(np.float32)
-        else:
-            u = rescale_action_f32(a, self.u_limit)
-        return (u[0] if single else u), state
-
-
-def rescale_action_f32(a: np.ndarray, u_limit: float) -> np.ndarray:
-    from agents.learning.residual import rescale_action
-
-    return rescale_action(a.astype(np.float32), u_limit)
-
-
-def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> LearnedPolicy:
-    """Load a run directory written by :func:`train` as a Policy on raw observations.
-
-    Args:
-        path: the run directory (``model.zip``, ``vecnormalize.pkl``, ``resolved_config.yaml``).
-        env: the environment the policy will act in; the residual base controller is built
-            for its dt and quantizer (as :func:`agents.run_config.make_controller` does). None:
-            an environment from the saved config.
-        which: "final" (model.zip) or "best" (best_model.zip, the best EvalCallback mean).
-    """
-    from stable_baselines3 import PPO, SAC, TD3
-
-    path = Path(path)
-    resolved = load_yaml(path / "resolved_config.yaml")
-    if which not in ("final", "best"):
-        raise ConfigError(f"which must be 'final' or 'best', got {which!r}")
-    model_file = path / ("model.zip" if which == "final" else "best_model.zip")
-    vn_file = path / ("vecnormalize.pkl" if which == "final" else "vecnormalize_best.pkl")
-    if not model_file.is_file():
-        raise ConfigError(f"no {model_file.name} in {path}")
-    cls = {"ppo": PPO, "sac": SAC, "td3": TD3}[resolved["algo"]]
-    model = cls.load(model_file, device="cpu")
-    vecnormalize = None
-    if vn_file.is_file():
-        with vn_file.open("rb") as fh:
-            vecnormalize = pickle.load(fh)  # a VecNormalize without its venv: stats only
-    base_policy = None
-    if resolved["residual_agent"]:
-        from agents.run_config import RunConfig, make_controller, make_env
-
-        run = RunConfig(env=resolved["run_config_resolved"]["env"],
-                        controller=resolved["controller_resolved"])
-        if env is None:
-            env = make_env(run, **eval_env_settings(resolved))
-        base_policy = make_controller(run, env.unwrapped if hasattr(env, "unwrapped") else env)
-    return LearnedPolicy(model, vecnormalize, resolved, base_policy)
 
 
 # --- CLI ---------------------------------------------------------------------------------------

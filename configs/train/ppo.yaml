@@ -1,6 +1,6 @@
 # PPO on the quantized dawson1994 plant (rl-baselines3-zoo style: one file per algorithm;
 # `hyperparams` are Stable-Baselines3 PPO(...) keyword arguments; policy_kwargs.activation_fn
-# is a name: tanh, relu, ...). Loaded by agents.learning.training.load_train_config; unknown keys are an error.
+# is a name: tanh, relu, ...). Loaded by agents.learning.config.load_train_config; unknown keys are an error.
 # predef train --algo ppo [--residual] --timesteps 60000 --seed 0 --out runs/rl/ppo_s0
 algo: ppo
 description: "PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a)"

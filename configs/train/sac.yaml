@@ -1,5 +1,5 @@
 # SAC on the quantized dawson1994 plant (rl-baselines3-zoo style; `hyperparams` are SB3 SAC(...)
-# keyword arguments). Loaded by agents.learning.training.load_train_config; unknown keys are an error.
+# keyword arguments). Loaded by agents.learning.config.load_train_config; unknown keys are an error.
 # predef train --algo sac [--residual] --timesteps 15000 --seed 0 --out runs/rl/sac_s0
 algo: sac
 description: "SAC, from scratch (u = u_limit a) or residual (u = u_base + scale a)"

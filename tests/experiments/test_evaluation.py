@@ -1,4 +1,5 @@
-"""CLI and library tests of the evaluation harness (agents.experiments.evaluation): tiny N, short horizons."""
+"""CLI and library tests of the evaluation harness (agents.policy, agents.experiments evaluate,
+montecarlo, compare, batch): tiny N, short horizons."""
 
 from __future__ import annotations
 
@@ -7,15 +8,19 @@ import json
 import math
 import re
 import sys
-import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from agents.cli import main
-from agents.experiments import evaluation as ev
+from agents.experiments.batch import run_batch
+from agents.experiments.compare import compare
+from agents.experiments.evaluate import episode_seeds, evaluate
+from agents.experiments.montecarlo import load_x0_file, montecarlo, montecarlo_start_states
 from agents.experiments.rollout import run_episode
+from agents.learning import loader
+from agents.policy import load_policy, policy_label
 from agents.run_config import load_run_config, make_controller, make_env
 from predef_env.config import ConfigError
 from tests.conftest import ROOT
@@ -60,7 +65,7 @@ def test_evaluate_cli_writes_csv_and_summary(run_yaml: Path, tmp_path: Path) -> 
     rows = _read_csv(out / "episodes.csv")
     assert len(rows) == 3
     assert {"seed", "x0_1", "x0_2", "x0_3", "iae", "settling_time", "diverged"} <= set(rows[0])
-    assert [int(r["seed"]) for r in rows] == ev.episode_seeds(7, 3)
+    assert [int(r["seed"]) for r in rows] == episode_seeds(7, 3)
     iae = [float(r["iae"]) for r in rows]
     assert s["iae"]["mean"] == pytest.approx(np.mean(iae))
     assert s["iae"]["worst"] == pytest.approx(max(iae))
@@ -70,10 +75,10 @@ def test_evaluate_cli_writes_csv_and_summary(run_yaml: Path, tmp_path: Path) -> 
 
 
 def test_evaluate_matches_run_episode(run_yaml: Path) -> None:
-    s = ev.evaluate("analytic", run_yaml, episodes=1, seed=3)
+    s = evaluate("analytic", run_yaml, episodes=1, seed=3)
     cfg = load_run_config(run_yaml)
     env = make_env(cfg)
-    traj = run_episode(env, make_controller(cfg, env), seed=ev.episode_seeds(3, 1)[0])
+    traj = run_episode(env, make_controller(cfg, env), seed=episode_seeds(3, 1)[0])
     assert s["iae"]["mean"] == traj.metrics(cfg.band)["iae"]
 
 
@@ -90,8 +95,8 @@ def test_evaluate_deterministic(run_yaml: Path, tmp_path: Path) -> None:
 
 
 def test_same_episodes_for_every_policy(run_yaml: Path, tmp_path: Path) -> None:
-    ev.evaluate("analytic", run_yaml, 2, 1, tmp_path / "a")
-    ev.evaluate(str(PAPER_CTRL), run_yaml, 2, 1, tmp_path / "b")
+    evaluate("analytic", run_yaml, 2, 1, tmp_path / "a")
+    evaluate(str(PAPER_CTRL), run_yaml, 2, 1, tmp_path / "b")
     ra, rb = _read_csv(tmp_path / "a" / "episodes.csv"), _read_csv(tmp_path / "b" / "episodes.csv")
     for a, b in zip(ra, rb):
         assert (a["seed"], a["x0_1"], a["x0_2"], a["x0_3"]) == (b["seed"], b["x0_1"], b["x0_2"], b["x0_3"])
@@ -99,7 +104,7 @@ def test_same_episodes_for_every_policy(run_yaml: Path, tmp_path: Path) -> None:
 
 
 def test_fixed_x0(run_yaml: Path) -> None:
-    s = ev.evaluate("analytic", run_yaml, 2, 0, fixed_x0=True)
+    s = evaluate("analytic", run_yaml, 2, 0, fixed_x0=True)
     assert s["iae"]["std"] == 0.0  # same x0 and the deterministic sine reference
 
 
@@ -110,52 +115,51 @@ def test_policy_resolver_errors(run_yaml: Path, tmp_path: Path, monkeypatch, cap
     cfg = load_run_config(run_yaml)
     env = make_env(cfg)
     with pytest.raises(ConfigError, match="not found"):
-        ev.load_policy("no/such/policy", cfg, env)
+        load_policy("no/such/policy", cfg, env)
     with pytest.raises(ConfigError, match="not found"):
-        ev.load_policy("missing.yaml", cfg, env)
+        load_policy("missing.yaml", cfg, env)
     txt = tmp_path / "notes.txt"
     txt.write_text("x")
     with pytest.raises(ConfigError, match="neither"):
-        ev.load_policy(str(txt), cfg, env)
+        load_policy(str(txt), cfg, env)
     bad = tmp_path / "bad.yaml"
     bad.write_text("p: 0.9\n")  # outside (0, 0.5)
     with pytest.raises(ConfigError):
-        ev.load_policy(str(bad), cfg, env)
+        load_policy(str(bad), cfg, env)
     model_dir = tmp_path / "model"
     model_dir.mkdir()
     with monkeypatch.context() as patch, pytest.raises(ConfigError, match="load_policy_dir"):
-        patch.setitem(sys.modules, "agents.learning.training", None)  # import fails
-        ev.load_policy(str(model_dir), cfg, env)
+        patch.setitem(sys.modules, loader.__name__, None)  # import fails
+        load_policy(str(model_dir), cfg, env)
     rc = main(["evaluate", "--policy", "nope", "--config", str(run_yaml), "--episodes", "1",
                "--out", str(tmp_path / "o")])
     assert rc == 2 and "not found" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="unique"):
-        ev.compare(run_yaml, ["analytic", "analytic"], None, 1)
+        compare(run_yaml, ["analytic", "analytic"], None, 1)
 
 
-def test_model_directory_delegates_to_training(run_yaml: Path, tmp_path: Path, monkeypatch) -> None:
+def test_model_directory_delegates_to_loader(run_yaml: Path, tmp_path: Path, monkeypatch) -> None:
     calls = []
 
     def load_policy_dir(path, env):
         calls.append(Path(path))
         return make_controller(load_run_config(run_yaml), env)
 
-    monkeypatch.setitem(sys.modules, "agents.learning.training",
-                        types.SimpleNamespace(load_policy_dir=load_policy_dir))
+    monkeypatch.setattr(loader, "load_policy_dir", load_policy_dir)
     model_dir = tmp_path / "ppo_run"
     model_dir.mkdir()
-    s = ev.evaluate(str(model_dir), run_yaml, 1, 0)
+    s = evaluate(str(model_dir), run_yaml, 1, 0)
     assert calls == [model_dir] and s["policy"] == "ppo_run"
-    assert s["iae"]["mean"] == ev.evaluate("analytic", run_yaml, 1, 0)["iae"]["mean"]
+    assert s["iae"]["mean"] == evaluate("analytic", run_yaml, 1, 0)["iae"]["mean"]
 
 
 def test_labels_and_run_config_as_policy(run_yaml: Path) -> None:
-    assert ev.policy_label("analytic") == "analytic"
-    assert ev.policy_label("configs/controller/pid.yaml") == "pid"
-    assert ev.policy_label("tuned=configs/tuned.yaml") == "tuned"
-    assert ev.policy_label("runs/ppo/") == "ppo"
+    assert policy_label("analytic") == "analytic"
+    assert policy_label("configs/controller/pid.yaml") == "pid"
+    assert policy_label("tuned=configs/tuned.yaml") == "tuned"
+    assert policy_label("runs/ppo/") == "ppo"
     cfg = load_run_config(run_yaml)
-    pol = ev.load_policy(f"other={run_yaml}", cfg, make_env(cfg))  # a run config: its controller
+    pol = load_policy(f"other={run_yaml}", cfg, make_env(cfg))  # a run config: its controller
     assert hasattr(pol, "eta_hat")
 
 
@@ -187,10 +191,10 @@ def test_montecarlo_cli(run_yaml: Path, tmp_path: Path) -> None:
 
 
 def test_montecarlo_deterministic_and_band(run_yaml: Path) -> None:
-    a = ev.montecarlo(run_yaml, n=4, seed=1, plots=False)
-    b = ev.montecarlo(run_yaml, n=4, seed=1, plots=False)
+    a = montecarlo(run_yaml, n=4, seed=1, plots=False)
+    b = montecarlo(run_yaml, n=4, seed=1, plots=False)
     assert json.dumps(a) == json.dumps(b)
-    wide = ev.montecarlo(run_yaml, n=4, seed=1, band=50.0, plots=False)
+    wide = montecarlo(run_yaml, n=4, seed=1, band=50.0, plots=False)
     assert wide["fraction_settled_by_T"] == 1.0 and "HOLDS" in wide["verdict"]
     assert wide["settling_times"] == [0.01] * 4  # inside the band from the first sample on
 
@@ -213,7 +217,7 @@ def test_x0_file_npy_and_csv_keep_order(run_yaml: Path, tmp_path: Path) -> None:
     assert np.allclose(a["norms"], np.linalg.norm(x0, axis=1))
     # input order: the reversed file gives the reversed settling times
     np.save(tmp_path / "rev.npy", x0[::-1])
-    c = ev.montecarlo(run_yaml, x0_file=tmp_path / "rev.npy", band=0.5, plots=False)
+    c = montecarlo(run_yaml, x0_file=tmp_path / "rev.npy", band=0.5, plots=False)
     assert c["max_abs_error_after_T"] == pytest.approx(a["max_abs_error_after_T"][::-1], rel=1e-9)
     # each row matches a single-env episode of the controller with its configured eta_hat0
     cfg = load_run_config(run_yaml)
@@ -227,31 +231,30 @@ def test_x0_file_npy_and_csv_keep_order(run_yaml: Path, tmp_path: Path) -> None:
 def test_x0_file_with_eta_and_errors(tmp_path: Path) -> None:
     arr = np.array([[0.1, 0.2, 0.3, 4.0, 2.0, 3.0]])
     np.save(tmp_path / "six.npy", arr)
-    x0, eta = ev.load_x0_file(tmp_path / "six.npy")
+    x0, eta = load_x0_file(tmp_path / "six.npy")
     assert x0.tolist() == [[0.1, 0.2, 0.3]] and eta.tolist() == [[4.0, 2.0, 3.0]]
     np.save(tmp_path / "bad.npy", np.zeros((2, 4)))
     with pytest.raises(ConfigError, match="shape"):
-        ev.load_x0_file(tmp_path / "bad.npy")
+        load_x0_file(tmp_path / "bad.npy")
     np.save(tmp_path / "neg.npy", -arr)
     with pytest.raises(ConfigError, match=">= 0"):
-        ev.load_x0_file(tmp_path / "neg.npy")
+        load_x0_file(tmp_path / "neg.npy")
     with pytest.raises(ConfigError, match="not found"):
-        ev.load_x0_file(tmp_path / "none.csv")
+        load_x0_file(tmp_path / "none.csv")
 
 
 def test_batch_backends_agree(run_yaml: Path) -> None:
-    pytest.importorskip("predef_env.vector")
     cfg = load_run_config(run_yaml)
-    x0, eta = ev.montecarlo_start_states(5, 0)
-    a = ev.run_batch(cfg, x0, eta, vector="vector", band=0.3)
-    b = ev.run_batch(cfg, x0, eta, vector="serial", band=0.3)
+    x0, eta = montecarlo_start_states(5, 0)
+    a = run_batch(cfg, x0, eta, vector="vector", band=0.3)
+    b = run_batch(cfg, x0, eta, vector="serial", band=0.3)
     assert a.backend == "vector" and b.backend == "serial"
     np.testing.assert_allclose(a.e, b.e, rtol=1e-6, atol=1e-9)
     np.testing.assert_array_equal(a.diverged, b.diverged)
 
 
 def test_start_state_distribution() -> None:
-    x0, eta = ev.montecarlo_start_states(2000, 4)
+    x0, eta = montecarlo_start_states(2000, 4)
     logn = np.log10(np.linalg.norm(x0, axis=1))
     assert logn.min() >= -2 - 1e-12 and logn.max() <= math.log10(3) + 1e-12
     # log-uniform: each decade about equally populated

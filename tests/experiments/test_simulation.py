@@ -16,6 +16,7 @@ import yaml
 
 from agents.cli import main
 from agents.experiments import simulation
+from agents.experiments.plots import FIGURES
 from tests.conftest import ROOT
 
 RUN_CONFIGS = ["paper.yaml", "dawson1994.yaml", "tuned.yaml"]
@@ -24,7 +25,7 @@ GOLDEN = ROOT / "tests" / "data" / "golden_paper.npz"
 
 def _check_outputs(out: Path) -> dict:
     for name in ("metrics.json", "trajectory.npz", "trajectory.csv", "resolved_config.yaml",
-                 *simulation.FIGURES):
+                 *FIGURES):
         assert (out / name).is_file(), name
         assert (out / name).stat().st_size > 0, name
     metrics = json.loads((out / "metrics.json").read_text())

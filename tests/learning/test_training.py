@@ -140,7 +140,9 @@ def test_rescaled_env_maps_unit_interval_to_u_limit():
 def test_residual_agent_initial_action_is_exactly_zero(algo):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.learning.training import build_env, check_zero_initial_action, load_train_config, make_model
+    from agents.learning.config import load_train_config
+    from agents.learning.envs import build_env
+    from agents.learning.model import check_zero_initial_action, make_model
 
     cfg = load_train_config(algo, overrides={"env_overrides": {"t_final": 1.0},
                                              "hyperparams.policy_kwargs.net_arch": [16, 16]})
@@ -166,7 +168,8 @@ def _tiny(algo: str, **extra) -> dict:
 @pytest.mark.parametrize("residual", [False, True], ids=["scratch", "residual"])
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
-    from agents.learning.training import load_policy_dir, train
+    from agents.learning.loader import load_policy_dir
+    from agents.learning.training import train
     from agents.policy import Policy
 
     out = tmp_path / f"{algo}_{'res' if residual else 'scratch'}"
@@ -202,7 +205,8 @@ def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
 def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path):
     """Actor held for the whole run (warm-up > timesteps): the saved agent, normalisation and
     all, still acts exactly as the analytic controller over a full 40 s episode."""
-    from agents.learning.training import load_policy_dir, train
+    from agents.learning.loader import load_policy_dir
+    from agents.learning.training import train
 
     out = tmp_path / "sac_frozen"
     train("sac", residual=True, timesteps=150, seed=1, out=out, progress_bar=False,

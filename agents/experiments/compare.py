@@ -1,0 +1,145 @@
+"""``predef compare``: several policies on the same seeded episodes, one table, overlaid plots.
+
+:func:`compare` evaluates each policy spec with
+:func:`agents.experiments.evaluate.evaluate_episodes` (same run config, episodes and seed)
+and writes ``table.md`` and ``table.csv`` (one row per policy, columns
+:data:`COMPARE_COLUMNS`: means of IAE (rad s), RMSE (rad), max |e| after T_j (rad), control
+energy ((rad/s^3)^2 s), peak |u| (rad/s^3), switches; the median settling time (s); the
+settled and diverged fractions), each policy's ``<label>/summary.json`` and
+``<label>/episodes.csv``, and ``error.png``/``control.png`` of the first episode
+(:func:`agents.experiments.plots.plot_compare`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from agents.cli import add_config_and_out, command
+from agents.experiments._io import write_csv, write_json
+from agents.experiments.evaluate import evaluate_episodes
+from agents.experiments.plots import plot_compare
+from agents.policy import policy_label, split_label
+from agents.run_config import RunConfig, load_run_config, resolve_run_config
+from predef_env.config import ConfigError
+
+__all__ = [
+    "compare",
+    "COMPARE_COLUMNS",
+    "compare_markdown",
+    "format_value",
+    "diverged_fraction",
+    "TRUNCATED_METRICS",
+]
+
+
+# (column, summary metric, statistic, format) of the compare table.
+COMPARE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
+    ("IAE [rad s]", "iae", "mean", ".4g"),
+    ("RMSE [rad]", "rmse", "mean", ".4g"),
+    ("max|e| t>=T_j [rad]", "max_abs_error_after_T", "mean", ".3g"),
+    ("T_s median [s]", "settling_time", "median", ".4g"),
+    ("settled by T_j", "settled_by_T", "mean", ".0%"),
+    ("energy [(rad/s^3)^2 s]", "control_energy", "mean", ".3g"),
+    ("peak|u| [rad/s^3]", "peak_abs_u", "mean", ".3g"),
+    ("switches", "quantizer_switches", "mean", ".0f"),
+    ("diverged", "diverged", "mean", ".0%"),
+)
+
+
+def format_value(v: float, f: str) -> str:
+    if isinstance(v, float) and not math.isfinite(v):
+        return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+    return format(v, f)
+
+
+def compare(run_cfg: RunConfig | str | Path, policies: Sequence[str], out: str | Path | None = None,
+            episodes: int = 10, seed: int = 0, fixed_x0: bool = False) -> list[dict[str, Any]]:
+    """Evaluate several policies on the same seeded episodes; one table, overlaid plots.
+
+    Writes ``table.md`` and ``table.csv`` (one row per policy: means over episodes of IAE,
+    RMSE, max|e| after T_j, control energy, peak |u|, switches; median settling time; settled
+    and diverged fractions), ``error.png`` and ``control.png`` (first episode, overlaid), and
+    each policy's ``<label>/summary.json`` and ``<label>/episodes.csv``. Returns the rows
+    (``policy`` plus the summary statistics, unformatted).
+    """
+    run_cfg, path = resolve_run_config(run_cfg)
+    if not policies:
+        raise ConfigError("compare needs at least one policy")
+    labels = [policy_label(p) for p in policies]
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"policy labels must be unique, got {labels}; use LABEL=SPEC")
+    rows, trajs = [], {}
+    out = None if out is None else Path(out)
+    for spec, label in zip(policies, labels):
+        summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True)
+        trajs[label] = first
+        rows.append({"policy": label, "policy_spec": split_label(spec)[1],
+                     **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
+                     "IAE cvar10": summary["iae"]["cvar10"]})
+        if out is not None:
+            write_csv(ep_rows, out / label / "episodes.csv")
+            write_json(summary, out / label / "summary.json")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_csv(rows, out / "table.csv")
+        (out / "table.md").write_text(compare_markdown(rows, episodes, seed, path, run_cfg.band))
+        plot_compare(trajs, run_cfg.band, out)
+    return rows
+
+
+def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int,
+                     config: str | None, band: float) -> str:
+    """The compare table as Markdown (columns of :data:`COMPARE_COLUMNS`).
+
+    Time integrals and counts of a policy with diverged episodes are marked with a dagger:
+    a diverged episode ends early, so they cover only the time until divergence.
+    """
+    head = ["policy"] + [c.replace("|", "\\|") for c, *_ in COMPARE_COLUMNS]
+    lines = [f"<!-- config {config}, {episodes} episodes, seed {seed}, band {band:g} rad; means over "
+             "episodes except T_s (median) -->",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    any_div = False
+    for r in rows:
+        div = diverged_fraction(r) > 0
+        any_div |= div
+        cells = [str(r["policy"]).replace("|", "\\|")]
+        cells += [format_value(r[c], f) + ("†" if div and key in TRUNCATED_METRICS else "")
+                  for c, key, _, f in COMPARE_COLUMNS]
+        lines.append("| " + " | ".join(cells) + " |")
+    if any_div:
+        lines.append("")
+        lines.append("† some episodes diverged (episode ended early): this value covers only the "
+                     "time until divergence.")
+    return "\n".join(lines) + "\n"
+
+
+# Metrics summed over time (shorter after a divergence).
+TRUNCATED_METRICS = frozenset({"iae", "rmse", "control_energy", "quantizer_switches"})
+
+
+def diverged_fraction(row: Mapping[str, Any]) -> float:
+    col = next(c for c, key, *_ in COMPARE_COLUMNS if key == "diverged")
+    return float(row.get(col, 0.0))
+
+
+# ---------------------------------------------------------------------------------- CLI
+
+
+def _add_compare(p: argparse.ArgumentParser) -> None:
+    add_config_and_out(p)
+    p.add_argument("--policies", nargs="+", required=True, help="policy specs (LABEL=SPEC allowed)")
+    p.add_argument("--episodes", type=int, default=10, help="number of seeded episodes")
+    p.add_argument("--seed", type=int, default=0, help="master seed")
+    p.add_argument("--fixed-x0", action="store_true", help="start at the run config's x0")
+
+
+@command("compare", "compare policies on the same episodes: table.md/.csv and overlaid plots")(_add_compare)
+def _run_compare(args: argparse.Namespace) -> int:
+    rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0)
+    print(compare_markdown(rows, args.episodes, args.seed, args.config,
+                           load_run_config(args.config).band), end="")
+    return 0

@@ -1,0 +1,149 @@
+"""``predef evaluate``: one policy on seeded episodes, summarised per metric.
+
+:func:`evaluate` runs a policy (any spec of :func:`agents.policy.load_policy`) on
+``episodes`` seeded episodes. The per-episode seeds come from
+``numpy.random.SeedSequence(seed).spawn(episodes)`` (:func:`episode_seeds`), and the
+environment draws each start state (and any random reference, parameter draw, noise) from
+its own documented distribution on ``reset(seed=...)``; so every policy evaluated with the
+same run config and seed meets the same start states and references. Writes
+``episodes.csv`` (one row per episode: episode, seed, x0_1..x0_m, every metric) and
+``summary.json`` (for each metric of :func:`agents.experiments.metrics.compute_metrics`:
+mean, std, median, worst, cvar10; plus the policy, seed, band and the resolved config).
+
+Units: t, T_j, settling times in s; e and the band in rad; u, Q(u) in rad/s^3 (u = v0/(M L)).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.cli import add_config_and_out, command
+from agents.experiments._io import write_csv, write_json
+from agents.experiments.metrics import summarize
+from agents.experiments.rollout import Trajectory, run_episode
+from agents.policy import load_policy, policy_label, split_label
+from agents.run_config import RunConfig, controller_dict, make_env, resolve_run_config
+from predef_env.config import ConfigError
+
+__all__ = ["episode_seeds", "evaluate", "evaluate_episodes", "LOW_IS_WORSE"]
+
+
+# Metrics for which a *low* value is the bad one (summaries take the worst and CVaR there).
+LOW_IS_WORSE = frozenset({"return", "settled_by_T"})
+
+
+def episode_seeds(seed: int, n: int) -> list[int]:
+    """Per-episode seeds: the first word of each ``SeedSequence(seed).spawn(n)`` child.
+
+    Prefix-stable: the first k seeds do not depend on n.
+    """
+    return [int(c.generate_state(1, np.uint32)[0]) for c in np.random.SeedSequence(seed).spawn(n)]
+
+
+def _resolved(run_cfg: RunConfig, env: Any, config_path: str | None) -> dict[str, Any]:
+    try:
+        ctrl = controller_dict(run_cfg)
+    except ConfigError:
+        ctrl = None
+    return {"config": config_path, "env": env.resolved_config(), "controller": ctrl,
+            "band": run_cfg.band}
+
+
+def _metric_direction(name: str) -> str:
+    return "low" if name in LOW_IS_WORSE else "high"
+
+
+def _summaries(rows: list[dict[str, Any]], names: Sequence[str]) -> dict[str, dict[str, float]]:
+    return {k: summarize([float(r[k]) for r in rows], worst=_metric_direction(k)) for k in names}
+
+
+def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
+                  keep_first: bool) -> tuple[list[dict[str, Any]], list[str], Trajectory | None]:
+    """Rows (seed, x0, metrics) of ``episodes`` seeded episodes, and the first trajectory."""
+    if episodes < 1:
+        raise ConfigError(f"episodes must be >= 1, got {episodes}")
+    env = make_env(run_cfg)
+    policy = load_policy(spec, run_cfg, env)
+    x0 = None
+    if fixed_x0:
+        if run_cfg.x0 is None:
+            raise ConfigError("fixed_x0 needs x0 in the run config")
+        x0 = list(run_cfg.x0)
+    rows, names, first = [], [], None
+    for i, s in enumerate(episode_seeds(seed, episodes)):
+        traj = run_episode(env, policy, seed=s, x0=x0)
+        met = traj.metrics(run_cfg.band)
+        names = list(met)
+        row: dict[str, Any] = {"episode": i, "seed": s}
+        row.update({f"x0_{j + 1}": float(v) for j, v in enumerate(traj.x[0])})
+        row.update(met)
+        rows.append(row)
+        if keep_first and i == 0:
+            first = traj
+    return rows, names, first
+
+
+def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path, episodes: int = 20, seed: int = 0,
+             out: str | Path | None = None, fixed_x0: bool = False) -> dict[str, Any]:
+    """Evaluate one policy on seeded episodes; returns (and writes to ``out``) the summary.
+
+    Args:
+        policy_spec: see :func:`load_policy` (``analytic``, a YAML, a model directory).
+        run_cfg: a :class:`RunConfig` or the path of a run config YAML.
+        episodes: number of episodes (>= 1).
+        seed: master seed S; episode i uses ``episode_seeds(S, episodes)[i]``.
+        out: output folder for ``episodes.csv`` and ``summary.json`` (None: write nothing).
+        fixed_x0: start every episode at the run config's ``x0`` instead of the env's random
+            start-state distribution (references and parameter draws stay seeded).
+
+    Returns the summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
+    :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
+    the mean of ``settled_by_T`` is the settled fraction), plus ``n_episodes``, ``policy``,
+    ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
+    ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
+    """
+    run_cfg, path = resolve_run_config(run_cfg)
+    summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path, False)
+    if out is not None:
+        out = Path(out)
+        write_csv(rows, out / "episodes.csv")
+        write_json(summary, out / "summary.json")
+    return summary
+
+
+def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
+              path: str | None, keep_first: bool):
+    rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first)
+    summary: dict[str, Any] = {"policy": policy_label(spec), "policy_spec": split_label(spec)[1],
+                               "config": path, "n_episodes": episodes, "seed": seed,
+                               "band": run_cfg.band, "fixed_x0": fixed_x0, "metrics": names}
+    summary.update(_summaries(rows, names))
+    summary["resolved_config"] = _resolved(run_cfg, make_env(run_cfg), path)
+    return summary, rows, first
+
+
+# ---------------------------------------------------------------------------------- CLI
+
+
+def _add_evaluate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--policy", default="analytic",
+                   help="analytic | controller YAML | trained-model or residual-agent dir "
+                        "(optionally LABEL=SPEC)")
+    add_config_and_out(p)
+    p.add_argument("--episodes", type=int, default=20, help="number of seeded episodes")
+    p.add_argument("--seed", type=int, default=0, help="master seed (SeedSequence)")
+    p.add_argument("--fixed-x0", action="store_true",
+                   help="start every episode at the run config's x0 (default: the env's draw)")
+
+
+@command("evaluate", "evaluate a policy on seeded episodes: episodes.csv and summary.json")(_add_evaluate)
+def _run_evaluate(args: argparse.Namespace) -> int:
+    s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0)
+    print(f"{s['policy']}: IAE mean {s['iae']['mean']:.4g} rad s, settled by T_j "
+          f"{s['settled_by_T']['mean']:.0%} of {s['n_episodes']}; wrote {args.out}")
+    return 0

@@ -1,0 +1,216 @@
+"""``predef montecarlo``: the settling-time claim checked from many start states at once.
+
+:func:`montecarlo` draws start states (:func:`montecarlo_start_states`: ||x0||_2
+log-uniform on ``NORM_RANGE`` = 1e-2..3 with uniform directions, eta_hat0 uniform on
+``ETA_RANGE`` = [0, 5] per component) or reads them (:func:`load_x0_file`), steps all the
+closed loops together (:func:`agents.experiments.batch.run_batch`) and writes
+``summary.json`` (the settling time of every run in s, the fraction settled by T_j, a
+verdict on the paper's claim, Theorem 1: |y - y_r| small for all t >= T_j whatever the
+initial state), ``start_states.npy``, ``timing.json`` and three PNGs
+(:func:`agents.experiments.plots.plot_montecarlo`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.cli import add_config_and_out, command
+from agents.experiments._io import write_json
+from agents.experiments.batch import run_batch
+from agents.experiments.evaluate import episode_seeds
+from agents.experiments.metrics import summarize
+from agents.experiments.plots import plot_montecarlo
+from agents.policy import policy_label
+from agents.run_config import RunConfig, make_env, resolve_run_config
+from predef_env.config import ConfigError
+
+__all__ = ["montecarlo", "montecarlo_start_states", "load_x0_file", "NORM_RANGE", "ETA_RANGE"]
+
+
+# Default Monte Carlo start-state distribution (see montecarlo_start_states).
+NORM_RANGE = (1e-2, 3.0)  # ||x0||_2, log-uniform
+ETA_RANGE = (0.0, 5.0)  # eta_hat0 per component, uniform
+
+
+def montecarlo_start_states(n: int, seed: int, m: int = 3,
+                            norm_range: tuple[float, float] = NORM_RANGE,
+                            eta_range: tuple[float, float] | None = ETA_RANGE
+                            ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Random start states spanning decades of norm, and random adaptive estimates.
+
+    ``||x0||_2`` is log-uniform on ``norm_range`` (default 1e-2 .. 3), the direction uniform
+    on the unit sphere of R^m (a normalised standard normal); ``eta_hat0`` is uniform on
+    ``eta_range`` per component (default [0, 5], covering the paper's (4, 2, 3)), or None
+    (the controller's own eta_hat0). Drawn in that order from
+    ``default_rng(SeedSequence(seed))``. Returns x0 (n, m) and eta_hat0 (n, m) or None.
+    """
+    if n < 1:
+        raise ConfigError(f"n must be >= 1, got {n}")
+    lo, hi = map(float, norm_range)
+    if not 0.0 < lo <= hi:
+        raise ConfigError(f"norm_range must satisfy 0 < low <= high, got {norm_range}")
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    norms = np.exp(rng.uniform(math.log(lo), math.log(hi), n))
+    d = rng.standard_normal((n, m))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    x0 = d * norms[:, None]
+    eta0 = None
+    if eta_range is not None:
+        a, b = map(float, eta_range)
+        if not 0.0 <= a <= b:
+            raise ConfigError(f"eta_range must satisfy 0 <= low <= high, got {eta_range}")
+        eta0 = rng.uniform(a, b, (n, m))
+    return x0, eta0
+
+
+def load_x0_file(path: str | Path, m: int = 3) -> tuple[np.ndarray, np.ndarray | None]:
+    """Start states from ``.npy`` or ``.csv`` (comma separated, '#' comments, optional header).
+
+    Shape (n, m): x0 only (the controller keeps its configured eta_hat0); (n, 2m): x0 then
+    eta_hat0 (>= 0) per row. A 1-D array of length m is one start state.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"x0 file not found: {path}")
+    if path.suffix == ".npy":
+        arr = np.load(path, allow_pickle=False)
+    elif path.suffix in (".csv", ".txt"):
+        with path.open() as fh:
+            lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+        if lines and any(c.isalpha() and c not in "eE" for c in lines[0]):
+            lines = lines[1:]  # a header row
+        try:
+            arr = np.loadtxt(lines, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise ConfigError(f"x0 file {path}: not a numeric CSV ({exc})") from exc
+    else:
+        raise ConfigError(f"x0 file {path}: expected .npy or .csv")
+    arr = np.asarray(arr, dtype=float)
+    if arr.ndim == 1 and arr.shape[0] in (m, 2 * m):
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] not in (m, 2 * m) or arr.shape[0] < 1:
+        raise ConfigError(f"x0 file {path}: expected shape (n, {m}) or (n, {2 * m}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"x0 file {path}: entries must be finite")
+    if arr.shape[1] == m:
+        return arr, None
+    if np.any(arr[:, m:] < 0):
+        raise ConfigError(f"x0 file {path}: eta_hat0 columns must be >= 0")
+    return arr[:, :m].copy(), arr[:, m:].copy()
+
+
+def _verdict(frac: float, n: int, n_div: int, T: float, band: float) -> str:
+    if frac >= 1.0:
+        return (f"HOLDS on this sample: all {n} runs stay within |e| <= {band:g} rad from "
+                f"t = T_j = {T:g} s on")
+    return (f"VIOLATED: {round((1.0 - frac) * n)} of {n} runs are not within |e| <= {band:g} rad "
+            f"for all t >= T_j = {T:g} s ({n_div} diverged)")
+
+
+def montecarlo(run_cfg: RunConfig | str | Path, n: int = 1000, seed: int = 0,
+               x0_file: str | Path | None = None, out: str | Path | None = None,
+               band: float | None = None, policy_spec: str = "analytic",
+               norm_range: tuple[float, float] = NORM_RANGE,
+               eta_range: tuple[float, float] | None = ETA_RANGE,
+               vector: str = "auto", plots: bool = True) -> dict[str, Any]:
+    """Monte Carlo check of the settling-time claim; returns (and writes) the summary.
+
+    Start states: from ``x0_file`` (:func:`load_x0_file`, input order kept) or ``n`` draws
+    of :func:`montecarlo_start_states` with ``seed`` (norms log-uniform on ``norm_range``,
+    random directions, eta_hat0 ~ U(eta_range) per component). All runs are stepped together
+    (:func:`run_batch`) to the run config's t_final.
+
+    Summary keys: ``settling_times`` (s, one per start state, input order; ``Infinity`` =
+    never settles), ``predefined_time`` (T_j, s), ``band`` (rad), ``fraction_settled_by_T``,
+    ``norms`` (||x0||_2), ``diverged`` (count), ``n``, ``verdict``, ``max_abs_error_after_T``
+    (rad, per run), ``settling_time_summary`` (mean/std/median/worst/cvar10), ``x0_source``,
+    ``eta_hat0_source``, ``t_final``, ``policy``, ``config``, ``backend``. ``out`` also gets
+    ``start_states.npy`` ((n, 2m): x0 then eta_hat0), ``timing.json`` (wall time, kept out of
+    the summary so that it is deterministic), ``settling_vs_norm.png``, ``settling_hist.png``
+    and ``maxerr_vs_norm.png`` (max |e| over t >= T_j against ||x0||).
+    """
+    run_cfg, path = resolve_run_config(run_cfg)
+    env1 = make_env(run_cfg)
+    m, T = env1.order, env1.T
+    band = run_cfg.band if band is None else float(band)
+    if x0_file is not None:
+        x0, eta0 = load_x0_file(x0_file, m)
+        x0_source = str(x0_file)
+        n = x0.shape[0]
+    else:
+        x0, eta0 = montecarlo_start_states(n, seed, m, norm_range, eta_range)
+        x0_source = (f"norm log-uniform on [{norm_range[0]:g}, {norm_range[1]:g}], uniform "
+                     f"direction, seed {seed}")
+    eta_source = ("controller eta_hat0" if eta0 is None else
+                  "x0 file columns" if x0_file is not None else
+                  f"uniform [{eta_range[0]:g}, {eta_range[1]:g}] per component")
+    seeds = episode_seeds(seed, n)
+    res = run_batch(run_cfg, x0, eta0, seeds, policy_spec, band, vector)
+    ts = res.settling_time
+    frac = float(np.mean(ts <= T))
+    n_div = int(res.diverged.sum())
+    summary: dict[str, Any] = {
+        "settling_times": ts.tolist(),
+        "predefined_time": T,
+        "band": band,
+        "fraction_settled_by_T": frac,
+        "norms": np.linalg.norm(x0, axis=1).tolist(),
+        "diverged": n_div,
+        "n": int(n),
+        "verdict": _verdict(frac, n, n_div, T, band),
+        "max_abs_error_after_T": res.max_abs_error_after_T.tolist(),
+        "settling_time_summary": summarize(ts),
+        "fraction_never_settled": float(np.mean(~np.isfinite(ts))),
+        "x0_source": x0_source,
+        "eta_hat0_source": eta_source,
+        "seed": seed,
+        "t_final": env1.n_steps * env1.dt,
+        "policy": policy_label(policy_spec),
+        "config": path,
+        "backend": res.backend,
+    }
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(summary, out / "summary.json")
+        write_json({"wall_s": res.wall_s, "n": int(n), "n_steps": int(res.t.size),
+                    "backend": res.backend}, out / "timing.json")
+        cols = [x0] if eta0 is None else [x0, eta0]
+        np.save(out / "start_states.npy", np.column_stack(cols))
+        if plots:
+            plot_montecarlo(summary, env1.n_steps * env1.dt, out)
+    return summary
+
+
+# ---------------------------------------------------------------------------------- CLI
+
+
+def _add_montecarlo(p: argparse.ArgumentParser) -> None:
+    add_config_and_out(p)
+    p.add_argument("--n", type=int, default=1000, help="number of random start states")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
+    p.add_argument("--x0-file", default=None,
+                   help=".npy/.csv of shape (n, 3) (x0) or (n, 6) (x0, eta_hat0); replaces --n")
+    p.add_argument("--band", type=float, default=None, help="settling band, rad (default: config)")
+    p.add_argument("--policy", default="analytic", help="policy spec (batched predict needed)")
+    p.add_argument("--norm-range", type=float, nargs=2, default=list(NORM_RANGE),
+                   metavar=("LOW", "HIGH"), help="||x0|| range, log-uniform")
+    p.add_argument("--eta-range", type=float, nargs=2, default=list(ETA_RANGE),
+                   metavar=("LOW", "HIGH"), help="eta_hat0 range per component, uniform")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+
+
+@command("montecarlo", "Monte Carlo check of the predefined-time settling claim (batched)")(_add_montecarlo)
+def _run_montecarlo(args: argparse.Namespace) -> int:
+    s = montecarlo(args.config, args.n, args.seed, args.x0_file, args.out, band=args.band,
+                   policy_spec=args.policy, norm_range=tuple(args.norm_range),
+                   eta_range=tuple(args.eta_range), plots=not args.no_plots)
+    timing = json.loads((Path(args.out) / "timing.json").read_text())
+    print(f"{s['n']} runs in {timing['wall_s']:.1f} s ({s['backend']}): {s['verdict']}")
+    return 0

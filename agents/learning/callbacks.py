@@ -1,0 +1,71 @@
+"""Stable-Baselines3 callbacks of :func:`agents.learning.training.train` (import SB3 and torch).
+
+* :class:`ActorFreezeCallback`: the residual actor stays fixed for ``warmup_steps`` while
+  the critic learns on the base controller's data.
+* :class:`SaveVecNormalizeOnBest`: the VecNormalize statistics saved beside each new
+  ``best_model.zip`` (a child of ``EvalCallback(callback_on_new_best=...)``).
+
+Both override only SB3's underscore hooks. This module imports SB3 at the top; the training
+code reaches it lazily (inside :func:`~agents.learning.training.train`), and
+``agents.learning.ActorFreezeCallback`` resolves through the package's name table.
+"""
+
+from __future__ import annotations
+
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+__all__ = ["ActorFreezeCallback", "SaveVecNormalizeOnBest"]
+
+
+class ActorFreezeCallback(BaseCallback):
+    """Hold the actor fixed for the first ``warmup_steps`` environment steps (critic
+    warm-up): its parameters get ``requires_grad = False``, so the optimiser skips them
+    while the critic (SAC/TD3) or value head (PPO) trains on the base policy's data."""
+
+    def __init__(self, warmup_steps: int, verbose: int = 0):
+        super().__init__(verbose)
+        self.warmup_steps = int(warmup_steps)
+        self.frozen = False
+
+    def actor_parameters(self) -> list[torch.nn.Parameter]:
+        policy = self.model.policy
+        if hasattr(policy, "action_net"):  # PPO: policy MLP, action head and log-std
+            params = list(policy.mlp_extractor.policy_net.parameters())
+            params += list(policy.action_net.parameters())
+            if isinstance(getattr(policy, "log_std", None), torch.nn.Parameter):
+                params.append(policy.log_std)
+            return params
+        return list(policy.actor.parameters())  # SAC / TD3 (target actor follows by polyak)
+
+    def _set(self, frozen: bool) -> None:
+        for p in self.actor_parameters():
+            p.requires_grad_(not frozen)
+        self.frozen = frozen
+        self.logger.record("train/actor_frozen", float(frozen))
+
+    def _on_training_start(self) -> None:
+        if self.warmup_steps > 0:
+            self._set(True)
+
+    def _on_step(self) -> bool:
+        if self.frozen and self.num_timesteps >= self.warmup_steps:
+            self._set(False)
+        return True
+
+    def _on_rollout_end(self) -> None:  # PPO trains right after the rollout
+        if self.frozen and self.num_timesteps >= self.warmup_steps:
+            self._set(False)
+
+class SaveVecNormalizeOnBest(BaseCallback):
+    """Save the training VecNormalize beside ``best_model.zip`` each time it is written."""
+
+    def __init__(self, path: str):
+        super().__init__(0)
+        self.path = path
+
+    def _on_step(self) -> bool:
+        vn = self.model.get_vec_normalize_env()
+        if vn is not None:
+            vn.save(self.path)
+        return True

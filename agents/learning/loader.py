@@ -1,0 +1,147 @@
+"""A run directory of :func:`agents.learning.training.train` loaded back as a Policy on raw observations.
+
+:func:`load_policy_dir` reads ``resolved_config.yaml``, ``model.zip`` (or
+``best_model.zip``) and the VecNormalize statistics, rebuilds the residual base controller
+for the environment it will act in, and returns a :class:`LearnedPolicy`, which follows
+:class:`agents.policy.Policy`: raw observation (obs_dim,) or (n, obs_dim) in, u (rad/s^3)
+out. :func:`agents.policy.load_policy` calls it for a directory spec.
+"""
+
+from __future__ import annotations
+
+import pickle
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.learning.envs import eval_env_settings
+from agents.learning.model import algo_class
+from agents.learning.residual import rescale_action
+from agents.run_config import RunConfig, make_controller, make_env
+from predef_env.config import ConfigError, load_yaml
+
+__all__ = ["LearnedPolicy", "load_policy_dir"]
+
+
+class LearnedPolicy:
+    """A trained SB3 agent as a :class:`~agents.policy.Policy` on raw observations.
+
+    ``predict(obs)``: select the training features, (residual) call the base controller once
+    on the raw observation and append its scaled action if trained so, normalise with the
+    saved VecNormalize statistics, run the network (deterministic by default), and map the
+    agent's a in [-1, 1] to u (rad/s^3): ``u_base + scale a`` (residual) or the
+    ``RescaleAction`` map onto [-u_limit, u_limit] (from scratch). ``reset(seed)`` resets the
+    base controller. ``eta_hat`` exposes the base controller's estimates (residual only).
+    """
+
+    def __init__(self, model: Any, vecnormalize: Any, resolved: Mapping[str, Any],
+                 base_policy: Any = None):
+        self.model = model
+        self.vecnormalize = vecnormalize
+        self.resolved = dict(resolved)
+        self.base_policy = base_policy
+        self.residual = bool(resolved["residual_agent"])
+        self.keep = np.asarray(resolved["feature_indices"], dtype=np.int64)
+        self.obs_dim = int(resolved["obs_dim"])
+        if self.residual:
+            r = resolved["residual_resolved"]
+            self.scale = float(r["scale"])
+            self.include_base = bool(r["include_base_action_in_obs"])
+            self.base_obs_scale = float(r["base_obs_scale"])
+            self.u_max = float(resolved["env_resolved"]["u_max_resolved"])
+        else:
+            self.u_limit = float(resolved["u_limit_resolved"])
+
+    @property
+    def eta_hat(self) -> np.ndarray:
+        """The base controller's eta_hat (AttributeError for agents without a base)."""
+        if self.base_policy is None or not hasattr(self.base_policy, "eta_hat"):
+            raise AttributeError("eta_hat: this policy has no adaptive base controller")
+        return self.base_policy.eta_hat
+
+    @eta_hat.setter
+    def eta_hat(self, value: np.ndarray) -> None:  # the Monte Carlo harness sets eta_hat0
+        if self.base_policy is None or not hasattr(self.base_policy, "eta_hat"):
+            raise AttributeError("eta_hat: this policy has no adaptive base controller")
+        self.base_policy.eta_hat = value
+
+    def reset(self, seed: int | None = None) -> None:
+        if self.base_policy is not None and hasattr(self.base_policy, "reset"):
+            self.base_policy.reset(seed)
+
+    def features(self, obs: np.ndarray, u_base: np.ndarray | None) -> np.ndarray:
+        """The network's (normalised) input for raw observations ``obs`` (n, obs_dim)."""
+        full = obs
+        if self.residual and self.include_base:
+            extra = np.clip(u_base, -self.u_max, self.u_max) / self.base_obs_scale
+            full = np.concatenate([obs, extra.astype(np.float32)], axis=1)
+        feat = full[:, self.keep].astype(np.float32)
+        if self.vecnormalize is not None and self.vecnormalize.norm_obs:
+            feat = self.vecnormalize.normalize_obs(feat).astype(np.float32)
+        return feat
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        obs2 = obs.reshape(1, -1) if single else obs
+        if obs2.ndim != 2 or obs2.shape[1] != self.obs_dim:
+            raise ValueError(f"observation must have shape ({self.obs_dim},) or (n, {self.obs_dim}) "
+                             f"(the raw environment observation), got {obs.shape}")
+        u_base = None
+        if self.residual:
+            raw = obs if single else obs2
+            es = episode_start if not single else None
+            if single and episode_start is not None and np.any(episode_start):
+                self.reset()
+            ub, _ = self.base_policy.predict(raw, state=None, episode_start=es, deterministic=True)
+            u_base = np.asarray(ub, dtype=np.float64).reshape(-1, 1)
+        a, _ = self.model.predict(self.features(obs2, u_base), deterministic=deterministic)
+        a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
+        if self.residual:
+            u = (u_base + self.scale * a).astype(np.float32)
+        else:
+            u = rescale_action_f32(a, self.u_limit)
+        return (u[0] if single else u), state
+
+
+def rescale_action_f32(a: np.ndarray, u_limit: float) -> np.ndarray:
+    """The from-scratch agent's a in [-1, 1] -> u on [-u_limit, u_limit], in float32."""
+    return rescale_action(a.astype(np.float32), u_limit)
+
+
+def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> LearnedPolicy:
+    """Load a run directory written by :func:`train` as a Policy on raw observations.
+
+    Args:
+        path: the run directory (``model.zip``, ``vecnormalize.pkl``, ``resolved_config.yaml``).
+        env: the environment the policy will act in; the residual base controller is built
+            for its dt and quantizer (as :func:`agents.run_config.make_controller` does). None:
+            an environment from the saved config.
+        which: "final" (model.zip) or "best" (best_model.zip, the best EvalCallback mean).
+    """
+    path = Path(path)
+    resolved = load_yaml(path / "resolved_config.yaml")
+    if which not in ("final", "best"):
+        raise ConfigError(f"which must be 'final' or 'best', got {which!r}")
+    model_file = path / ("model.zip" if which == "final" else "best_model.zip")
+    vn_file = path / ("vecnormalize.pkl" if which == "final" else "vecnormalize_best.pkl")
+    if not model_file.is_file():
+        raise ConfigError(f"no {model_file.name} in {path}")
+    cls = algo_class(resolved["algo"])
+    model = cls.load(model_file, device="cpu")
+    vecnormalize = None
+    if vn_file.is_file():
+        with vn_file.open("rb") as fh:
+            vecnormalize = pickle.load(fh)  # a VecNormalize without its venv: stats only
+    base_policy = None
+    if resolved["residual_agent"]:
+        run = RunConfig(env=resolved["run_config_resolved"]["env"],
+                        controller=resolved["controller_resolved"])
+        if env is None:
+            env = make_env(run, **eval_env_settings(resolved))
+        base_policy = make_controller(run, env.unwrapped if hasattr(env, "unwrapped") else env)
+    return LearnedPolicy(model, vecnormalize, resolved, base_policy)

@@ -1,0 +1,136 @@
+"""Stable-Baselines3 models from a train config: construction, zero-initialised residual actors.
+
+:func:`make_model` builds the algorithm of :data:`agents.learning.config.ALGOS` with the
+config's hyperparameters (``policy_kwargs.activation_fn`` by name; ``noise_type: normal``
+with ``noise_std``). A residual agent's final actor layer is zeroed
+(:func:`zero_init_final_layer`), so its deterministic action is exactly 0 and u = u_base;
+:func:`check_zero_initial_action` measures that. torch and SB3 are imported inside the
+functions, so importing this module stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from agents.learning.config import ALGOS, deep_update
+from predef_env.config import ConfigError
+
+__all__ = [
+    "algo_class",
+    "hyperparams",
+    "make_model",
+    "zero_init_final_layer",
+    "check_zero_initial_action",
+]
+
+
+_ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
+                "gelu": "GELU", "silu": "SiLU"}
+
+
+def algo_class(algo: str) -> type:
+    """The Stable-Baselines3 class of ``algo`` (a key of :data:`~agents.learning.config.ALGOS`)."""
+    if algo not in ALGOS:
+        raise ConfigError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
+    return getattr(importlib.import_module("stable_baselines3"), ALGOS[algo])
+
+
+def _policy_kwargs(pk: Mapping[str, Any] | None) -> dict[str, Any]:
+    import torch.nn as nn
+
+    pk = dict(pk or {})
+    act = pk.get("activation_fn")
+    if isinstance(act, str):
+        name = _ACTIVATIONS.get(act.lower(), act)
+        if not hasattr(nn, name):
+            raise ConfigError(f"unknown activation_fn {act!r}; use one of {sorted(_ACTIVATIONS)}")
+        pk["activation_fn"] = getattr(nn, name)
+    return pk
+
+
+def hyperparams(cfg: Mapping[str, Any], residual: bool) -> dict[str, Any]:
+    hp = dict(cfg.get("hyperparams") or {})
+    extra = cfg["residual" if residual else "scratch"].get("hyperparams") or {}
+    hp = deep_update(hp, extra)
+    if residual and cfg["algo"] == "ppo" and cfg["residual"].get("log_std_init") is not None:
+        hp.setdefault("policy_kwargs", {})["log_std_init"] = float(cfg["residual"]["log_std_init"])
+    return hp
+
+
+def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
+               tb_dir: str | None = None, verbose: int = 0):
+    """The SB3 model of a (loaded) train config on ``venv``; residual agents zero-initialised."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    algo = cfg["algo"]
+    hp = hyperparams(cfg, residual)
+    policy = hp.pop("policy", "MlpPolicy")
+    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
+    noise_type = hp.pop("noise_type", None)
+    noise_std = hp.pop("noise_std", None)
+    if residual and cfg["residual"].get("noise_std") is not None and algo == "td3":
+        noise_type, noise_std = "normal", float(cfg["residual"]["noise_std"])
+    if noise_type is not None:
+        if noise_type != "normal":
+            raise ConfigError(f"noise_type must be 'normal', got {noise_type!r}")
+        n = venv.action_space.shape[0]
+        hp["action_noise"] = NormalActionNoise(np.zeros(n), float(noise_std) * np.ones(n))
+    cls = algo_class(algo)
+    model = cls(policy, venv, seed=seed, tensorboard_log=tb_dir, verbose=verbose, device="cpu", **hp)
+    if residual and cfg["residual"].get("zero_init", True):
+        zero_init_final_layer(model, cfg["residual"].get("log_std_init"))
+    return model
+
+
+def _final_actor_layers(model: Any) -> list[Any]:
+    """The Linear layers whose output is the actor's mean action (before any squashing)."""
+    import torch.nn as nn
+
+    policy = model.policy
+    if hasattr(policy, "action_net"):  # PPO / A2C
+        return [policy.action_net]
+    actor = policy.actor
+    if isinstance(actor.mu, nn.Linear):  # SAC
+        return [actor.mu]
+    linears = [m for m in actor.mu if isinstance(m, nn.Linear)]  # TD3: Linear .. Linear, Tanh
+    return [linears[-1]]
+
+
+def zero_init_final_layer(model: Any, log_std_init: float | None = None) -> None:
+    """Zero the weights and bias of the actor's final layer: the mean action is exactly 0.
+
+    SAC: also the log-std head (weight 0, bias ``log_std_init``), so the initial exploration
+    std is exp(log_std_init) everywhere. TD3: the target actor is synchronised. PPO's
+    log-std is set through ``policy_kwargs["log_std_init"]`` at construction.
+    """
+    import torch
+
+    with torch.no_grad():
+        for layer in _final_actor_layers(model):
+            layer.weight.zero_()
+            layer.bias.zero_()
+        actor = getattr(model.policy, "actor", None)
+        if actor is not None and hasattr(actor, "log_std") and log_std_init is not None:
+            if isinstance(actor.log_std, torch.nn.Linear):
+                actor.log_std.weight.zero_()
+                actor.log_std.bias.fill_(float(log_std_init))
+        target = getattr(model.policy, "actor_target", None)
+        if target is not None:
+            target.load_state_dict(model.policy.actor.state_dict())
+
+
+def check_zero_initial_action(model: Any, n: int = 256, seed: int = 0) -> float:
+    """Largest |deterministic action| of ``model`` on ``n`` random observations (want 0.0).
+
+    Observations are drawn N(0, 3^2) per entry (the scale after VecNormalize, clipped at
+    +-10), which covers far more than the initial data.
+    """
+    rng = np.random.default_rng(seed)
+    shape = model.observation_space.shape
+    obs = np.clip(rng.normal(0.0, 3.0, (n, *shape)), -10, 10).astype(np.float32)
+    action, _ = model.predict(obs, deterministic=True)
+    return float(np.max(np.abs(action)))
