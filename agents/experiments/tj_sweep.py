@@ -1,0 +1,316 @@
+"""``predef sweep-tj``: is T_j a settling-time setting? A Monte Carlo at each predefined time.
+
+The paper's claim (Theorem 1, Remark 4) is that the user sets the settling time T_j in
+advance. :func:`sweep_tj` measures it: for each T_j in a list it runs the batched Monte Carlo
+of :mod:`agents.experiments.batch` (:func:`~agents.experiments.batch.run_batch`;
+the same start states for every T_j: ||x0|| log-uniform on 1e-2..3, random direction,
+eta_hat0 ~ U(0, 5), as ``predef montecarlo``) with the run config's controller, its
+predefined time set to T_j and
+
+* ``hold="p"``: p unchanged, so tau2 = pi/(p T_j) and the loop gain scale as 1/T_j;
+* ``hold="pT"``: p T_j held at the config's value, p = p0 T0/T_j, so tau2 (and nearly the
+  gain) stay fixed and only the exponents 1 +- 2p move. A T_j that needs p >= 0.5 is outside
+  Lemma 1 and gets an ``inadmissible`` row instead of a run.
+
+The environment's T_j (metrics, reward, observation) is set to the same T_j. The horizon is
+max(t_final, 2 T_j), or T_j + ``t_final_after`` when given (cheaper fine-rate sweeps).
+
+Writes ``table.csv`` and ``table.md`` (one row per T_j: p, tau2, the settled-by-T_j fraction,
+T_s median and max, T_s/T_j, median and worst max |e| after T_j, peak |u| and |v0|, diverged),
+``summary.json`` (the rows plus every run's T_s) and ``tj_sweep.png`` (T_s against T_j with
+the identity line T_s = T_j; worst error after T_j against the band).
+
+Units: T_j, T_s, t in s; tau2 in 1/s; e and the band in rad; u in rad/s^3; v0 in V.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.cli import command
+from agents.experiments._io import write_json
+from agents.experiments.batch import run_batch
+from agents.experiments.evaluate import episode_seeds
+from agents.experiments.montecarlo import ETA_RANGE, NORM_RANGE, montecarlo_start_states
+from agents.run_config import RunConfig, controller_dict, load_run_config, make_env
+from predef_env.config import ConfigError
+
+__all__ = ["sweep_tj", "check_tj_values", "tj_markdown", "HOLDS", "TABLE_COLUMNS"]
+
+HOLDS = ("p", "pT")
+
+# (column, row key, format) of table.md; table.csv has every row key unformatted.
+TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("T_j [s]", "T_j", "g"),
+    ("p", "p", ".4g"),
+    ("tau2 [1/s]", "tau2", ".3g"),
+    ("settled by T_j", "settled_by_Tj", ".0%"),
+    ("T_s median [s]", "T_s_median", ".3g"),
+    ("T_s max [s]", "T_s_max", ".3g"),
+    ("T_s/T_j median", "ratio_median", ".3g"),
+    ("T_s/T_j max", "ratio_max", ".3g"),
+    ("max|e| t>=T_j median [rad]", "max_err_after_Tj_median", ".3g"),
+    ("max|e| t>=T_j worst [rad]", "max_err_after_Tj_worst", ".3g"),
+    ("peak|u| max [rad/s^3]", "peak_u_max", ".3g"),
+    ("peak|v0| max [V]", "peak_v0_max", ".3g"),
+    ("diverged", "diverged", "d"),
+)
+
+
+def check_tj_values(tj: Sequence[float]) -> list[float]:
+    """The T_j list as floats; ConfigError for an empty list or a T_j that is not > 0."""
+    values = list(tj) if tj is not None else []
+    if not values:
+        raise ConfigError("--tj needs at least one predefined time T_j > 0 (s)")
+    out = []
+    for v in values:
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ConfigError(f"--tj: T_j must be a number > 0 (s), got {v!r}") from None
+        if not (math.isfinite(f) and f > 0.0):
+            raise ConfigError(f"--tj: T_j must be finite and > 0 (allowed range (0, inf) s), "
+                              f"got {v!r}")
+        out.append(f)
+    return out
+
+
+def _design_pT(run_cfg: RunConfig) -> tuple[float, float]:
+    """(p, T_j) of the run config's predefined-time controller (ConfigError for other kinds)."""
+    from agents.control.backstepping import BacksteppingConfig  # noqa: PLC0415
+
+    data = dict(controller_dict(run_cfg))
+    kind = data.pop("kind", "predefined_time")
+    if kind != "predefined_time":
+        raise ConfigError(f"sweep-tj needs a predefined-time controller (kind predefined_time); "
+                          f"the run config's controller has kind {kind!r}")
+    cfg = BacksteppingConfig.from_dict(data)
+    return cfg.p, cfg.predefined_time
+
+
+def _fmt(v: Any, f: str) -> str:
+    if isinstance(v, str):
+        return v
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return format(v, f)
+
+
+def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "p",
+             n: int = 100, seed: int = 0, out: str | Path | None = None,
+             band: float | None = None, t_final_after: float | None = None,
+             norm_range: tuple[float, float] = NORM_RANGE,
+             eta_range: tuple[float, float] | None = ETA_RANGE,
+             vector: str = "auto", plots: bool = True,
+             dt: float | None = None) -> list[dict[str, Any]]:
+    """Monte Carlo of the run config's controller at each predefined time in ``tj``.
+
+    Args:
+        run_cfg: a RunConfig or the path of a run config YAML with a predefined-time
+            controller.
+        tj: predefined times T_j (s), each > 0.
+        hold: ``"p"`` (p fixed) or ``"pT"`` (p T_j fixed at the config's value).
+        n: start states (drawn once, :func:`montecarlo_start_states` with ``seed``).
+        out: folder for table.csv/.md, summary.json and tj_sweep.png (None: write nothing).
+        band: settling band (rad; default the run config's).
+        t_final_after: horizon T_j + this (s) instead of max(t_final, 2 T_j).
+        norm_range, eta_range, vector: as :func:`agents.experiments.montecarlo.montecarlo`.
+        plots: write tj_sweep.png.
+        dt: control period (s) of environment and controller (None: the run config's).
+
+    Returns one row per T_j (keys of :data:`TABLE_COLUMNS` plus ``status``, ``n``,
+    ``t_final``, ``T_s`` (every run's settling time)).
+
+    Every argument is checked (ConfigError) before any run starts.
+    """
+    values = check_tj_values(tj)
+    if hold not in HOLDS:
+        raise ConfigError(f"hold must be one of {list(HOLDS)}, got {hold!r}")
+    if isinstance(n, bool) or int(n) != n or n < 1:
+        raise ConfigError(f"n must be an integer >= 1, got {n!r}")
+    if t_final_after is not None and not (math.isfinite(t_final_after) and t_final_after > 0):
+        raise ConfigError(f"t_final_after must be > 0 (s), got {t_final_after!r}")
+    path = None if isinstance(run_cfg, RunConfig) else str(run_cfg)
+    run_cfg = run_cfg if isinstance(run_cfg, RunConfig) else load_run_config(run_cfg)
+    if dt is not None:
+        if not (math.isfinite(dt) and dt > 0):
+            raise ConfigError(f"dt must be > 0 (s), got {dt!r}")
+        run_cfg = run_cfg.with_overrides(env={"dt": float(dt)})
+    band = run_cfg.band if band is None else float(band)
+    p0, T0 = _design_pT(run_cfg)
+    env0 = make_env(run_cfg)
+    t_final0 = env0.n_steps * env0.dt
+    to_volt = getattr(env0.plant, "voltage_from_u", None)
+    x0, eta0 = montecarlo_start_states(int(n), seed, env0.order, norm_range, eta_range)
+    seeds = episode_seeds(seed, int(n))
+
+    rows = []
+    for T in values:
+        p = p0 if hold == "p" else p0 * T0 / T
+        t_final = max(t_final0, 2.0 * T) if t_final_after is None else T + t_final_after
+        row: dict[str, Any] = {"T_j": T, "p": p, "tau2": math.nan, "n": int(n),
+                               "t_final": t_final, "status": "ok"}
+        if not 0.0 < p < 0.5:
+            row["status"] = f"inadmissible: p = {p:.3g} outside (0, 0.5)"
+            rows.append({**row, **{k: math.nan for _, k, _ in TABLE_COLUMNS if k not in row},
+                         "T_s": []})
+            continue
+        cfg_T = run_cfg.with_overrides(env={"predefined_time": T, "t_final": t_final},
+                                       controller={"p": p, "predefined_time": T})
+        res = run_batch(cfg_T, x0, eta0, seeds, "analytic", band, vector)
+        ts = res.settling_time
+        emax = res.max_abs_error_after_T
+        peak = res.peak_abs_u
+        row.update({
+            "tau2": math.pi / (p * T),
+            "settled_by_Tj": float(np.mean(ts <= T)),
+            "T_s_median": float(np.median(ts)),
+            "T_s_max": float(np.max(ts)),
+            "ratio_median": float(np.median(ts)) / T,
+            "ratio_max": float(np.max(ts)) / T,
+            "max_err_after_Tj_worst": float(np.max(emax)),
+            "max_err_after_Tj_median": float(np.median(emax)),
+            "peak_u_max": float(np.max(peak)),
+            "peak_v0_max": (float(abs(to_volt(float(np.max(peak))))) if to_volt is not None
+                            else math.nan),
+            "diverged": int(res.diverged.sum()),
+            "T_s": ts.tolist(),
+        })
+        rows.append(row)
+    if out is not None:
+        _write(rows, Path(out), path, hold, seed, band, p0, T0, env0.dt)
+        if plots:
+            _plot(rows, Path(out) / "tj_sweep.png", path, hold, band)
+    return rows
+
+
+def tj_markdown(rows: Sequence[dict[str, Any]], header: str = "") -> str:
+    """The sweep as a Markdown table (inadmissible rows say why)."""
+    head = [c.replace("|", "\\|") for c, *_ in TABLE_COLUMNS]
+    lines = ([header] if header else []) + ["| " + " | ".join(head) + " |",
+                                            "|" + "---|" * len(head)]
+    for r in rows:
+        if r["status"] != "ok":
+            cells = [_fmt(r["T_j"], "g"), _fmt(r["p"], ".4g"), r["status"]]
+            cells += [""] * (len(head) - len(cells))
+        else:
+            cells = [_fmt(r[k], f) for _, k, f in TABLE_COLUMNS]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _write(rows: list[dict[str, Any]], out: Path, path: str | None, hold: str, seed: int,
+           band: float, p0: float, T0: float, dt: float) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    keys = ["T_j", "p", "tau2", "status", "n", "t_final"] + [
+        k for _, k, _ in TABLE_COLUMNS if k not in ("T_j", "p", "tau2")]
+    with (out / "table.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in keys})
+    n = rows[0]["n"]
+    header = (f"<!-- {path}, hold {hold} (config p = {p0:g}, T_j = {T0:g} s), n = {n} start "
+              f"states (seed {seed}), dt {dt:g} s, band {band:g} rad -->")
+    (out / "table.md").write_text(tj_markdown(rows, header))
+    write_json({"config": path, "dt": dt, "hold": hold, "seed": seed, "band": band, "p0": p0, "T0": T0,
+                "rows": rows}, out / "summary.json")
+
+
+def _plot(rows: Sequence[dict[str, Any]], file: Path, path: str | None, hold: str,
+          band: float) -> None:
+    import matplotlib  # noqa: PLC0415  (lazy: plotting only)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    ok = [r for r in rows if r["status"] == "ok"]
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.2))
+    tj_all = [r["T_j"] for r in rows]
+    lo, hi = min(tj_all) / 2.0, max(tj_all) * 2.0
+    ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="T_s = T_j (claim: at or below)")
+    top = hi
+    for i, r in enumerate(ok):
+        ts = np.asarray(r["T_s"], dtype=float)
+        fin = ts[np.isfinite(ts) & (ts > 0)]
+        if fin.size:
+            ax.scatter(np.full(fin.size, r["T_j"]), fin, s=6, alpha=0.25, color="tab:blue",
+                       label="runs" if i == 0 else None)
+        never = int(np.sum(~np.isfinite(ts)))
+        if never:
+            ax.scatter([r["T_j"]], [top], marker="x", color="tab:red", s=40,
+                       label="never settle (drawn at top)" if "never" not in
+                       [t.get_label()[:5] for t in ax.collections] else None)
+            ax.annotate(f"{never}/{ts.size}", (r["T_j"], top), textcoords="offset points",
+                        xytext=(0, -12), ha="center", fontsize=8, color="tab:red")
+    med = [(r["T_j"], r["T_s_median"]) for r in ok if np.isfinite(r["T_s_median"])]
+    if med:
+        ax.plot(*zip(*med), "o-", color="tab:orange", ms=5, label="median T_s")
+    mx = [(r["T_j"], r["T_s_max"]) for r in ok if np.isfinite(r["T_s_max"])]
+    if mx:
+        ax.plot(*zip(*mx), "v:", color="tab:green", ms=5, label="max T_s")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(1e-2, top * 1.5)
+    ax.set_xlabel("predefined time T_j [s]")
+    ax.set_ylabel(f"settling time T_s (band {band:g} rad) [s]")
+    ax.set_title(f"T_s against T_j (hold {hold})", fontsize=10)
+    ax.legend(fontsize=8, loc="lower right")
+
+    errs = [(r["T_j"], r["max_err_after_Tj_worst"], r["max_err_after_Tj_median"]) for r in ok]
+    if errs:
+        t, worst, median = map(np.asarray, zip(*errs))
+        worst = np.where(np.isfinite(worst), worst, np.nan)
+        ax2.plot(t, worst, "v-", color="tab:red", label="worst run")
+        ax2.plot(t, median, "o-", color="tab:blue", label="median run")
+    ax2.axhline(band, color="k", ls=":", lw=1.2, label=f"band {band:g} rad")
+    ax2.set_xscale("log")
+    ax2.set_yscale("log")
+    ax2.set_xlim(lo, hi)
+    ax2.set_xlabel("predefined time T_j [s]")
+    ax2.set_ylabel("max |e(t)|, t >= T_j [rad]")
+    ax2.set_title("error after T_j (diverged runs omitted)", fontsize=10)
+    ax2.legend(fontsize=8, loc="best")
+    fig.suptitle(str(path or ""), fontsize=9)
+    fig.tight_layout()
+    file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(file, dpi=150)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------- CLI
+
+
+def _add_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", required=True, help="run config YAML (predefined-time controller)")
+    p.add_argument("--tj", type=float, nargs="+", required=True, metavar="T_J",
+                   help="predefined times T_j in s, each > 0")
+    p.add_argument("--hold", choices=HOLDS, default="p",
+                   help="hold p fixed, or p*T_j fixed (p = p0 T0/T_j)")
+    p.add_argument("--n", type=int, default=100, help="random start states per T_j")
+    p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
+    p.add_argument("--band", type=float, default=None, help="settling band, rad (default: config)")
+    p.add_argument("--t-final-after", type=float, default=None, metavar="SECONDS",
+                   help="horizon T_j + SECONDS (default: max(t_final, 2 T_j))")
+    p.add_argument("--dt", type=float, default=None, help="control period in s (default: config)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--no-plots", action="store_true", help="skip tj_sweep.png")
+
+
+@command("sweep-tj", "Monte Carlo at each predefined time T_j: does T_s track T_j? "
+                     "(table.md/.csv, tj_sweep.png)")(_add_args)
+def _run_sweep_tj(args: argparse.Namespace) -> int:
+    rows = sweep_tj(args.config, args.tj, args.hold, args.n, args.seed, args.out, args.band,
+                    args.t_final_after, plots=not args.no_plots, dt=args.dt)
+    print(tj_markdown(rows, f"<!-- {args.config}, hold {args.hold}, n = {args.n} -->"), end="")
+    return 0
