@@ -144,11 +144,15 @@ def armature_voltage(plant: StrictFeedbackPlant, q: float) -> float | None:
 
 
 def tile_frames(frames: list[np.ndarray] | tuple[np.ndarray, ...]) -> np.ndarray:
-    """Frames of equal shape (H, W, 3) in a near-square grid, row by row, black padding."""
+    """Frames of equal shape (H, W, 3) in a grid, row by row, black padding.
+
+    ceil(sqrt(n)) rows of ceil(n / rows) frames, as SB3's ``tile_images``: the human window of
+    the vector env and SB3's ``VecEnv.render`` show the same picture.
+    """
     frames = [np.asarray(f) for f in frames]
     n = len(frames)
-    cols = int(math.ceil(math.sqrt(n)))
-    rows = int(math.ceil(n / cols))
+    rows = int(math.ceil(math.sqrt(n)))
+    cols = int(math.ceil(n / rows))
     h, w, c = frames[0].shape
     out = np.zeros((rows * h, cols * w, c), dtype=np.uint8)
     for i, f in enumerate(frames):

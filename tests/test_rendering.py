@@ -160,7 +160,7 @@ def test_vector_env_renders_sub_envs(backend):
 def test_vector_env_grid_and_sb3_tiling():
     from stable_baselines3.common.vec_env.base_vec_env import tile_images
 
-    from predef_env.vector import SB3VecEnvAdapter
+    from predef_env import SB3VecEnvAdapter
 
     envs = predef_env.QuantizedElectromechVectorEnv(4, render_mode="rgb_array", render_envs=4,
                                                    u_max=100.0)
@@ -174,6 +174,7 @@ def test_vector_env_grid_and_sb3_tiling():
     assert grid.shape == (800, 1280, 3)
     np.testing.assert_array_equal(grid, tile_images(images))
     np.testing.assert_array_equal(tile_frames(images), grid)
+    np.testing.assert_array_equal(tile_frames(images[:3]), tile_images(images[:3]))
     venv.close()
 
 
