@@ -40,12 +40,18 @@ import numpy as np
 
 from agents.cli import command
 from agents.experiments._io import write_json
-from agents.experiments.plots import save_figures
+from agents.experiments.plots import DPI, save_figures
 from agents.experiments.rollout import Trajectory, run_episode
-from agents.run_config import RunConfig, load_run_config, make_controller, make_env
-from predef_env.config import dump_yaml, to_dict
+from agents.run_config import (
+    RunConfig,
+    controller_dict,
+    load_run_config,
+    make_controller,
+    make_env,
+)
+from predef_env.config import ConfigError, dump_yaml, to_dict
 
-__all__ = ["simulate", "run", "extra_metrics", "write_golden", "GOLDEN_KEYS"]
+__all__ = ["simulate", "run", "extra_metrics", "write_golden", "settling_verdict", "GOLDEN_KEYS"]
 
 CSV_MAX_ROWS = 50_000  # fine-rate runs: the CSV is decimated to at most this many rows
 GOLDEN_KEYS = ("t", "x", "e", "u", "q", "eta_hat")
@@ -83,7 +89,7 @@ def run(run_config: RunConfig | str | Path, dt: float | None = None,
 
 def simulate(run_config: RunConfig | str | Path, out_dir: str | Path, dt: float | None = None,
              progress: bool = True, t_final: float | None = None,
-             figures: bool = True, dpi: int = 80) -> dict[str, Any]:
+             figures: bool = True, dpi: int = DPI) -> dict[str, Any]:
     """Run a run config and write metrics, trajectory, resolved config and figures to out_dir.
 
     Args:
@@ -124,7 +130,7 @@ def simulate(run_config: RunConfig | str | Path, out_dir: str | Path, dt: float 
     }
     dump_yaml(json.loads(json.dumps(to_dict(resolved), default=float)), out / "resolved_config.yaml")
     if figures:
-        save_figures(traj, out, title=cfg.description or str(run_config), dpi=dpi)
+        save_figures(traj, out, title=cfg.description or str(run_config), dpi=dpi, band=cfg.band)
     return metrics
 
 
@@ -244,7 +250,7 @@ def _add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-final", type=float, default=None, help="horizon in s (default: config)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--dpi", type=int, default=80, help="PNG resolution (default 80)")
+    p.add_argument("--dpi", type=int, default=DPI, help=f"PNG resolution (default {DPI})")
 
 
 SUMMARY_KEYS = ("u_mean", "u_var", "q_mean", "q_var", "max_abs_error_after_T", "rmse",
@@ -259,7 +265,35 @@ def _run_simulate(args: argparse.Namespace) -> int:
     print(json.dumps({k: metrics.get(k) for k in SUMMARY_KEYS}, indent=1, default=float))
     print(f"wrote {args.out}/metrics.json, trajectory.npz/.csv, resolved_config.yaml"
           + ("" if args.no_figures else ", figures"))
+    print(settling_verdict(metrics, load_run_config(args.config)))
     return 0
+
+
+# The paper's design values (Section 4): a run with these is the documented reproduction.
+_PAPER_DESIGN = {"p": 0.07, "predefined_time": 20.0, "a": [1.0, 2.0, 2.0],
+                 "d": [0.001, 0.01, 0.01], "lambda": [1.0, 0.07, 0.01]}
+
+
+def settling_verdict(metrics: dict[str, Any], cfg: RunConfig) -> str:
+    """One line: did the run settle in the band by T_j? For the paper's constants, say that
+    not settling is the documented finding (docs/REPRODUCTION.md), not a broken install."""
+    T, band = metrics["predefined_time"], metrics["band"]
+    err = metrics["max_abs_error_after_T"]
+    settled = bool(metrics.get("settled_by_T"))
+    line = (f"settled by T_j = {T:g} s: {'yes' if settled else 'no'} (max |e| for t >= T_j = "
+            f"{err:.3g} rad, band {band:g} rad; the band, not Theorem 1's bound, which "
+            f"`predef bound` prints)")
+    try:
+        ctrl = controller_dict(cfg)
+    except ConfigError:
+        return line
+    paper = ctrl.get("kind", "predefined_time") == "predefined_time" and all(
+        ctrl.get(k) == v for k, v in _PAPER_DESIGN.items())
+    if paper and not settled:
+        line += ("\nthis is the documented finding: with the paper's constants the controller "
+                 "does not settle by T_j on either plant preset (docs/REPRODUCTION.md, section 1; "
+                 "configs/tuned.yaml is a set that does)")
+    return line
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -39,6 +39,7 @@ from agents.experiments._io import write_json
 from agents.experiments.batch import run_batch
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.montecarlo import ETA_RANGE, NORM_RANGE, montecarlo_start_states
+from agents.experiments.plots import plot_tj_sweep
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_env
 from predef_env.config import ConfigError
 
@@ -189,7 +190,8 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
     if out is not None:
         _write(rows, Path(out), path, hold, seed, band, p0, T0, env0.dt)
         if plots:
-            _plot(rows, Path(out) / "tj_sweep.png", path, hold, band)
+            plot_tj_sweep(rows, Path(out) / "tj_sweep.png", f"{path or ''}, dt {env0.dt:g} s",
+                          hold, band)
     return rows
 
 
@@ -224,68 +226,6 @@ def _write(rows: list[dict[str, Any]], out: Path, path: str | None, hold: str, s
     (out / "table.md").write_text(tj_markdown(rows, header))
     write_json({"config": path, "dt": dt, "hold": hold, "seed": seed, "band": band, "p0": p0, "T0": T0,
                 "rows": rows}, out / "summary.json")
-
-
-def _plot(rows: Sequence[dict[str, Any]], file: Path, path: str | None, hold: str,
-          band: float) -> None:
-    import matplotlib  # noqa: PLC0415  (lazy: plotting only)
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-
-    ok = [r for r in rows if r["status"] == "ok"]
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.2))
-    tj_all = [r["T_j"] for r in rows]
-    lo, hi = min(tj_all) / 2.0, max(tj_all) * 2.0
-    ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="T_s = T_j (claim: at or below)")
-    top = hi
-    for i, r in enumerate(ok):
-        ts = np.asarray(r["T_s"], dtype=float)
-        fin = ts[np.isfinite(ts) & (ts > 0)]
-        if fin.size:
-            ax.scatter(np.full(fin.size, r["T_j"]), fin, s=6, alpha=0.25, color="tab:blue",
-                       label="runs" if i == 0 else None)
-        never = int(np.sum(~np.isfinite(ts)))
-        if never:
-            ax.scatter([r["T_j"]], [top], marker="x", color="tab:red", s=40,
-                       label="never settle (drawn at top)" if "never" not in
-                       [t.get_label()[:5] for t in ax.collections] else None)
-            ax.annotate(f"{never}/{ts.size}", (r["T_j"], top), textcoords="offset points",
-                        xytext=(0, -12), ha="center", fontsize=8, color="tab:red")
-    med = [(r["T_j"], r["T_s_median"]) for r in ok if np.isfinite(r["T_s_median"])]
-    if med:
-        ax.plot(*zip(*med), "o-", color="tab:orange", ms=5, label="median T_s")
-    mx = [(r["T_j"], r["T_s_max"]) for r in ok if np.isfinite(r["T_s_max"])]
-    if mx:
-        ax.plot(*zip(*mx), "v:", color="tab:green", ms=5, label="max T_s")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlim(lo, hi)
-    ax.set_ylim(1e-2, top * 1.5)
-    ax.set_xlabel("predefined time T_j [s]")
-    ax.set_ylabel(f"settling time T_s (band {band:g} rad) [s]")
-    ax.set_title(f"T_s against T_j (hold {hold})", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right")
-
-    errs = [(r["T_j"], r["max_err_after_Tj_worst"], r["max_err_after_Tj_median"]) for r in ok]
-    if errs:
-        t, worst, median = map(np.asarray, zip(*errs))
-        worst = np.where(np.isfinite(worst), worst, np.nan)
-        ax2.plot(t, worst, "v-", color="tab:red", label="worst run")
-        ax2.plot(t, median, "o-", color="tab:blue", label="median run")
-    ax2.axhline(band, color="k", ls=":", lw=1.2, label=f"band {band:g} rad")
-    ax2.set_xscale("log")
-    ax2.set_yscale("log")
-    ax2.set_xlim(lo, hi)
-    ax2.set_xlabel("predefined time T_j [s]")
-    ax2.set_ylabel("max |e(t)|, t >= T_j [rad]")
-    ax2.set_title("error after T_j (diverged runs omitted)", fontsize=10)
-    ax2.legend(fontsize=8, loc="best")
-    fig.suptitle(str(path or ""), fontsize=9)
-    fig.tight_layout()
-    file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(file, dpi=150)
-    plt.close(fig)
 
 
 # ---------------------------------------------------------------------------------- CLI

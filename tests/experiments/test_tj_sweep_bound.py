@@ -139,3 +139,18 @@ def test_sweep_hold_p_and_inadmissible_rows() -> None:
     assert rows[0]["p"] == pytest.approx(0.003304)
     assert rows[0]["tau2"] == pytest.approx(math.pi / (0.003304 * 0.5))
     assert rows[0]["t_final"] == pytest.approx(1.0)
+
+
+def test_simulate_verdict_line_names_the_documented_finding() -> None:
+    from agents.experiments.simulation import settling_verdict
+    from agents.run_config import load_run_config
+
+    bad = {"predefined_time": 20.0, "band": 0.05, "max_abs_error_after_T": 7.19,
+           "settled_by_T": False}
+    line = settling_verdict(bad, load_run_config(PAPER))
+    assert line.startswith("settled by T_j = 20 s: no")
+    assert "documented finding" in line and "docs/REPRODUCTION.md" in line
+    good = {**bad, "predefined_time": 14.68, "max_abs_error_after_T": 0.0337,
+            "settled_by_T": True}
+    line = settling_verdict(good, load_run_config(TUNED))
+    assert line.startswith("settled by T_j = 14.68 s: yes") and "documented" not in line
