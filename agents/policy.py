@@ -12,6 +12,8 @@ environment; a spec is, optionally prefixed by a label (``LABEL=SPEC``, see
 :func:`policy_label`):
 
 * ``analytic``: the run config's controller (``controller`` and ``controller_overrides``);
+* ``zero``: 0 V in every step (:class:`agents.control.task_adapter.ZeroVoltagePolicy`; the 0
+  of :func:`predef_env.normalized_score`);
 * a controller YAML (any ``kind`` of :data:`agents.control.CONTROLLER_KINDS`), or a run
   config YAML (then its controller is used, on the evaluated run config's environment);
 * a trained model directory or a residual-agent directory, loaded by
@@ -27,6 +29,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from agents.control.task_adapter import ZeroVoltagePolicy
 from agents.run_config import RunConfig, load_run_config, make_controller
 from predef_env.config import ConfigError, load_yaml
 
@@ -93,6 +96,8 @@ def load_policy(spec: str, run_cfg: RunConfig, env: Any) -> Any:
     _, spec = split_label(spec)
     if spec == "analytic":
         return make_controller(run_cfg, env)
+    if spec == "zero":
+        return ZeroVoltagePolicy()
     path = Path(spec)
     if path.is_dir():
         try:

@@ -18,11 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from agents.control.kinds import build_controller
+from agents.control.task_adapter import adapt_to_env
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, check_positive, from_dict, load_yaml
 
 __all__ = ["RunConfig", "load_run_config", "resolve_run_config", "make_env", "controller_dict",
-           "make_controller"]
+           "make_controller", "env_settings"]
 
 
 @dataclasses.dataclass
@@ -36,6 +37,7 @@ class RunConfig:
     """
 
     env: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    env_id: str | None = None  # a registered id whose settings ``env`` overrides (None: defaults)
     controller: Any = "controller/paper.yaml"
     controller_overrides: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     x0: Sequence[float] | None = None
@@ -48,6 +50,8 @@ class RunConfig:
         self.band = check_positive("band", self.band)
         if not isinstance(self.env, Mapping):
             raise ConfigError("env must be a mapping of QuantizedElectromechEnv settings")
+        if self.env_id is not None:
+            env_settings(self)  # an unknown id fails here, naming env_id
 
     def with_overrides(self, env: Mapping[str, Any] | None = None,
                        controller: Mapping[str, Any] | None = None) -> RunConfig:
@@ -64,9 +68,27 @@ def load_run_config(path: str | Path) -> RunConfig:
     return from_dict(RunConfig, data, f"run config {path}")
 
 
+def env_settings(cfg: RunConfig) -> dict[str, Any]:
+    """The env keyword arguments: the registered settings of ``env_id``, then ``env``."""
+    base: dict[str, Any] = {}
+    if cfg.env_id is not None:
+        import gymnasium as gym
+
+        import predef_env  # noqa: F401  (registers the ids)
+
+        try:
+            spec = gym.spec(cfg.env_id)
+        except gym.error.Error as exc:
+            raise ConfigError(f"env_id {cfg.env_id!r} is not registered ({exc})") from None
+        if spec.entry_point != "predef_env.env:QuantizedElectromechEnv":
+            raise ConfigError(f"env_id must name a predef_env id, got {cfg.env_id!r}")
+        base = dict(spec.kwargs)
+    return {**base, **cfg.env}
+
+
 def make_env(cfg: RunConfig, **overrides: Any) -> QuantizedElectromechEnv:
     """The environment of a run config (``overrides`` replace env settings)."""
-    return QuantizedElectromechEnv(**{**cfg.env, **overrides})
+    return QuantizedElectromechEnv(**{**env_settings(cfg), **overrides})
 
 
 def controller_dict(cfg: RunConfig, spec: Any = None) -> dict[str, Any]:
@@ -87,8 +109,9 @@ def controller_dict(cfg: RunConfig, spec: Any = None) -> dict[str, Any]:
 
 def make_controller(cfg: RunConfig, env: QuantizedElectromechEnv, spec: Any = None):
     """The controller of a run config (any kind of :data:`~agents.control.CONTROLLER_KINDS`),
-    matched to the environment's dt and rho."""
-    return build_controller(_match_env(controller_dict(cfg, spec), env), env)
+    matched to the environment's dt and rho; on an RL id (scaled observation, supply-fraction
+    action) wrapped in :class:`agents.control.task_adapter.TaskAdapter`."""
+    return adapt_to_env(build_controller(_match_env(controller_dict(cfg, spec), env), env), env)
 
 
 def _match_env(data: dict[str, Any], env: QuantizedElectromechEnv) -> dict[str, Any]:

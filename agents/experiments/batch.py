@@ -22,7 +22,7 @@ import numpy as np
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.metrics import settling_time_batch
 from agents.policy import load_policy
-from agents.run_config import RunConfig, make_env
+from agents.run_config import RunConfig, env_settings, make_env
 from predef_env.config import ConfigError
 
 __all__ = ["BatchResult", "run_batch", "SerialVectorEnv", "make_vector_env"]
@@ -83,8 +83,8 @@ def make_vector_env(run_cfg: RunConfig, n: int, vector: str = "auto"):
             warnings.warn("predef_env.vector is not available: stepping the batch serially "
                           "(slow)", RuntimeWarning, stacklevel=3)
         else:
-            return QuantizedElectromechVectorEnv(n, **dict(run_cfg.env)), "vector"
-    return SerialVectorEnv(n, **dict(run_cfg.env)), "serial"
+            return QuantizedElectromechVectorEnv(n, **env_settings(run_cfg)), "vector"
+    return SerialVectorEnv(n, **env_settings(run_cfg)), "serial"
 
 
 @dataclasses.dataclass

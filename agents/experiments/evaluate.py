@@ -9,6 +9,9 @@ same run config and seed meets the same start states and references. Writes
 ``episodes.csv`` (one row per episode: episode, seed, x0_1..x0_m, every metric) and
 ``summary.json`` (for each metric of :func:`agents.experiments.metrics.compute_metrics`:
 mean, std, median, worst, cvar10; plus the policy, seed, band and the resolved config).
+On an RL id (run config ``env_id``, e.g. ``configs/rl.yaml``) each episode also gets
+``normalized_score`` (:func:`predef_env.normalized_score`: 0 zero-voltage, 100 oracle), and
+analytic controllers act through :class:`agents.control.task_adapter.TaskAdapter`.
 
 Units: t, T_j, settling times in s; e and the band in rad; u, Q(u) in rad/s^3 (u = v0/(M L)).
 """
@@ -29,12 +32,13 @@ from agents.experiments.rollout import Trajectory, run_episode
 from agents.policy import load_policy, policy_label, split_label
 from agents.run_config import RunConfig, controller_dict, make_env, resolve_run_config
 from predef_env.config import ConfigError
+from predef_env.tasks import normalized_score, reference_returns
 
 __all__ = ["episode_seeds", "evaluate", "evaluate_episodes", "LOW_IS_WORSE"]
 
 
 # Metrics for which a *low* value is the bad one (summaries take the worst and CVaR there).
-LOW_IS_WORSE = frozenset({"return", "settled_by_T"})
+LOW_IS_WORSE = frozenset({"return", "settled_by_T", "normalized_score"})
 
 
 def episode_seeds(seed: int, n: int) -> list[int]:
@@ -75,9 +79,12 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
             raise ConfigError("fixed_x0 needs x0 in the run config")
         x0 = list(run_cfg.x0)
     rows, names, first = [], [], None
+    scored = run_cfg.env_id in reference_returns()["tasks"]
     for i, s in enumerate(episode_seeds(seed, episodes)):
         traj = run_episode(env, policy, seed=s, x0=x0)
         met = traj.metrics(run_cfg.band)
+        if scored:  # an RL id: the D4RL-style score of the episode return
+            met["normalized_score"] = normalized_score(run_cfg.env_id, met["return"])
         names = list(met)
         row: dict[str, Any] = {"episode": i, "seed": s}
         row.update({f"x0_{j + 1}": float(v) for j, v in enumerate(traj.x[0])})
@@ -144,6 +151,8 @@ def _add_evaluate(p: argparse.ArgumentParser) -> None:
 @command("evaluate", "evaluate a policy on seeded episodes: episodes.csv and summary.json")(_add_evaluate)
 def _run_evaluate(args: argparse.Namespace) -> int:
     s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0)
+    score = (f", normalized score {s['normalized_score']['mean']:.1f}"
+             if "normalized_score" in s else "")
     print(f"{s['policy']}: IAE mean {s['iae']['mean']:.4g} rad s, settled by T_j "
-          f"{s['settled_by_T']['mean']:.0%} of {s['n_episodes']}; wrote {args.out}")
+          f"{s['settled_by_T']['mean']:.0%} of {s['n_episodes']}{score}; wrote {args.out}")
     return 0
