@@ -77,7 +77,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
           run_config: str | Path | None = None, controller: str | Path | None = None,
           env_overrides: Mapping[str, Any] | None = None,
           overrides: Mapping[str, Any] | None = None, progress_bar: bool = True,
-          verbose: int = 0) -> dict[str, Any]:
+          verbose: int = 0, resume: bool = False,
+          callback_after_eval: Any = None) -> dict[str, Any]:
     """Train one agent and save everything into ``out``; returns the train summary.
 
     Args:
@@ -93,6 +94,12 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
             apply to the training and the evaluation environments.
         overrides: dotted train-config keys, e.g. ``{"hyperparams.learning_rate": 1e-3}``.
         progress_bar: SB3's tqdm/rich bar (silently off if either is missing).
+        resume: continue from the newest checkpoint in ``out/checkpoints`` (model,
+            VecNormalize statistics, replay buffer; :mod:`agents.learning.checkpoints`) up to
+            ``timesteps`` in all; a fresh run where there is none.
+        callback_after_eval: an SB3 callback run after each EvalCallback evaluation (its
+            ``parent`` is the EvalCallback; returning False stops training), e.g. a tuning
+            trial's pruning report.
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
@@ -102,6 +109,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from agents.learning.callbacks import ActorFreezeCallback, SaveVecNormalizeOnBest
+    from agents.learning.checkpoints import latest_checkpoint, restore_eval_log, resume_model
+    from agents.learning.model import algo_class
 
     cfg = load_train_config(algo, config_path, overrides)
     if run_config is not None:
@@ -121,8 +130,10 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     gamma = float(hp.get("gamma", 0.99))
     norm = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0,
             **cfg["normalize"]}
+    ckpt = latest_checkpoint(out) if resume else None
     venv = make_vec_env(lambda: build_env(cfg, residual), n_envs=n_envs, seed=seed,
-                        monitor_dir=str(out / "monitor"), vec_env_cls=DummyVecEnv)
+                        monitor_dir=str(out / "monitor"), vec_env_cls=DummyVecEnv,
+                        monitor_kwargs={"override_existing": ckpt is None})
     venv = VecNormalize(venv, gamma=gamma, **norm)
 
     ev = cfg["eval"]
@@ -138,9 +149,12 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         import tensorboard  # noqa: F401
     except ImportError:
         tb_dir = None
-    model = make_model(cfg, residual, venv, seed, tb_dir, verbose)
-    initial_action = check_zero_initial_action(model) if residual else None
-    if residual and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
+    if ckpt is not None:
+        model = resume_model(algo_class(algo), ckpt, venv, tb_dir, verbose)
+    else:
+        model = make_model(cfg, residual, venv, seed, tb_dir, verbose)
+    initial_action = check_zero_initial_action(model) if residual and ckpt is None else None
+    if residual and ckpt is None and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
         raise RuntimeError(f"residual agent's initial deterministic action is {initial_action}, not 0")
 
     eval_freq = max(int(ev.get("freq", 10_000)) // n_envs, 1)
@@ -148,10 +162,14 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),
                      best_model_save_path=str(out), deterministic=True, verbose=0,
                      callback_on_new_best=SaveVecNormalizeOnBest(
-                         str(out / "vecnormalize_best.pkl"))),
+                         str(out / "vecnormalize_best.pkl")),
+                     callback_after_eval=callback_after_eval),
         CheckpointCallback(save_freq=max(int(cfg["checkpoint_freq"]) // n_envs, 1),
-                           save_path=str(out / "checkpoints"), save_vecnormalize=True),
+                           save_path=str(out / "checkpoints"), save_vecnormalize=True,
+                           save_replay_buffer=True),
     ]
+    if ckpt is not None:
+        restore_eval_log(callbacks[0], out, ckpt.steps)
     warmup = int(cfg["residual"].get("warmup_steps", 0)) if residual else 0
     if warmup > 0:
         callbacks.append(ActorFreezeCallback(warmup))
@@ -160,15 +178,18 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     dump_yaml(resolved, out / "resolved_config.yaml")
     bar = bool(progress_bar) and _progress_bar_available()
     t0 = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks), progress_bar=bar,
+    model.learn(total_timesteps=max(timesteps - model.num_timesteps, 0),
+                callback=CallbackList(callbacks), progress_bar=bar, reset_num_timesteps=ckpt is None,
                 tb_log_name=f"{algo}{'_residual' if residual else ''}_s{seed}")
     wall = time.perf_counter() - t0
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
     summary = {"algo": algo, "residual": residual, "seed": seed, "timesteps": int(model.num_timesteps),
                "timesteps_requested": timesteps, "wall_clock_s": wall,
-               "steps_per_s": model.num_timesteps / wall if wall > 0 else math.nan,
+               "steps_per_s": (model.num_timesteps - (ckpt.steps if ckpt else 0)) / wall
+               if wall > 0 else math.nan,
                "initial_max_abs_action": initial_action, "n_envs": n_envs,
+               "resumed_from_steps": ckpt.steps if ckpt is not None else None,
                "torch_threads": int(cfg["torch_threads"]), "platform": platform.platform()}
     (out / "train_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     venv.close()

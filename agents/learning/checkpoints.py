@@ -1,0 +1,100 @@
+"""Resuming a run directory from its last SB3 ``CheckpointCallback`` files.
+
+:func:`~agents.learning.training.train` writes, every ``checkpoint_freq`` env steps, into
+``RUN/checkpoints/``: ``rl_model_<steps>_steps.zip`` (the model), and beside it, where the
+run has them, ``rl_model_vecnormalize_<steps>_steps.pkl`` (VecNormalize statistics) and
+``rl_model_replay_buffer_<steps>_steps.pkl`` (SAC/TD3 replay buffer). :func:`latest_checkpoint`
+finds the newest complete one; :func:`resume_model` loads the model onto a freshly built
+(VecNormalize-wrapped) env, copying the saved statistics into it and reloading the replay
+buffer; :func:`restore_eval_log` puts the EvalCallback's earlier evaluations back so that
+``evaluations.npz`` keeps the whole learning curve. The caller continues with
+``model.learn(total - model.num_timesteps, reset_num_timesteps=False)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Checkpoint", "latest_checkpoint", "resume_model", "restore_eval_log"]
+
+PREFIX = "rl_model"  # CheckpointCallback's default name_prefix
+_MODEL_RE = re.compile(rf"^{PREFIX}_(\d+)_steps\.zip$")
+
+
+@dataclasses.dataclass(frozen=True)
+class Checkpoint:
+    """One saved checkpoint: env steps and its files (None where the run has none)."""
+
+    steps: int
+    model: Path
+    vecnormalize: Path | None
+    replay_buffer: Path | None
+
+
+def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
+    """The checkpoint with the most env steps in ``run_dir/checkpoints`` (None if there is none).
+
+    A model file that cannot be opened as a zip (a worker killed while writing it) is skipped.
+    """
+    import zipfile
+
+    folder = Path(run_dir) / "checkpoints"
+    found = []
+    for f in folder.glob(f"{PREFIX}_*_steps.zip") if folder.is_dir() else ():
+        m = _MODEL_RE.match(f.name)
+        if m and zipfile.is_zipfile(f):
+            found.append((int(m.group(1)), f))
+    if not found:
+        return None
+    steps, model = max(found)
+
+    def beside(kind: str) -> Path | None:
+        p = folder / f"{PREFIX}_{kind}_{steps}_steps.pkl"
+        return p if p.is_file() else None
+
+    return Checkpoint(steps, model, beside("vecnormalize"), beside("replay_buffer"))
+
+
+def resume_model(algo_cls: type, ckpt: Checkpoint, venv: Any, tb_dir: str | None = None,
+                 verbose: int = 0) -> Any:
+    """The checkpoint's model on ``venv``, with its VecNormalize statistics and replay buffer.
+
+    Args:
+        algo_cls: the SB3 class (PPO, SAC, TD3).
+        ckpt: from :func:`latest_checkpoint`.
+        venv: the training env as built for a fresh run; if it is a VecNormalize, the saved
+            ``obs_rms`` / ``ret_rms`` replace its statistics (in place).
+        tb_dir: TensorBoard folder (the run's).
+
+    Returns:
+        The model, ``num_timesteps`` = ``ckpt.steps``.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if ckpt.vecnormalize is not None and isinstance(venv, VecNormalize):
+        saved = VecNormalize.load(str(ckpt.vecnormalize), venv.venv)
+        venv.obs_rms, venv.ret_rms = saved.obs_rms, saved.ret_rms
+    model = algo_cls.load(str(ckpt.model), env=venv, device="cpu", tensorboard_log=tb_dir,
+                          verbose=verbose)
+    if ckpt.replay_buffer is not None and hasattr(model, "load_replay_buffer"):
+        model.load_replay_buffer(str(ckpt.replay_buffer))
+    return model
+
+
+def restore_eval_log(eval_callback: Any, run_dir: str | Path, upto: int) -> None:
+    """Load ``run_dir/evaluations.npz`` rows with timesteps <= ``upto`` into an EvalCallback."""
+    f = Path(run_dir) / "evaluations.npz"
+    if not f.is_file():
+        return
+    d = np.load(f)
+    keep = d["timesteps"] <= upto
+    eval_callback.evaluations_timesteps = [int(t) for t in d["timesteps"][keep]]
+    eval_callback.evaluations_results = [list(r) for r in d["results"][keep]]
+    eval_callback.evaluations_length = [list(r) for r in d["ep_lengths"][keep]]
+    if eval_callback.evaluations_results:
+        eval_callback.best_mean_reward = float(max(np.mean(r) for r in eval_callback.evaluations_results))
