@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Theorem 1's bounds of every run config, with the run's own measurement from its x0
+# (docs/REPRODUCTION.md section 6). A few seconds. Usage: bash results/bound/regenerate.sh
+set -euo pipefail
+export OMP_NUM_THREADS=1
+for name in paper dawson1994 tuned; do
+  predef bound --config configs/$name.yaml --measure > results/bound/$name.json
+done
+predef bound --config results/configs/tuned_paper_plant.yaml --measure > results/bound/tuned_paper_plant.json

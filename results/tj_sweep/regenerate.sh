@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# T_j sweeps of docs/REPRODUCTION.md section 5 (issue 13): the paper's constants and the tuned
+# set on both plant presets, p held and p*T_j held, at dt = 0.01 s (n = 200 start states, 40 s
+# horizon) and dt = 1e-3 s (n = 32, horizon T_j + 10 s). About 12 min of one idle core.
+# Usage (repository root): bash results/tj_sweep/regenerate.sh
+set -euo pipefail
+export OMP_NUM_THREADS=1
+TJ="0.5 1 2 5 10 20"
+declare -A CONFIGS=(
+  [paper]=configs/paper.yaml                                # paper constants, printed plant
+  [dawson1994]=configs/dawson1994.yaml                      # paper constants, consistent plant
+  [tuned]=configs/tuned.yaml                                # tuned set, consistent plant
+  [tuned_paper_plant]=results/configs/tuned_paper_plant.yaml  # tuned set, printed plant
+)
+for name in paper dawson1994 tuned tuned_paper_plant; do
+  for hold in p pT; do
+    predef sweep-tj --config "${CONFIGS[$name]}" --tj $TJ --hold $hold --n 200 --seed 0 \
+      --out results/tj_sweep/${name}_dt0.01_hold${hold}
+    predef sweep-tj --config "${CONFIGS[$name]}" --tj $TJ --hold $hold --n 32 --seed 0 \
+      --dt 1e-3 --t-final-after 10 --out results/tj_sweep/${name}_dt1e-3_hold${hold}
+  done
+done
