@@ -8,8 +8,12 @@
 #       --gym-packages predef_env --conf-file configs/zoo/ppo.yml -f logs/ --seed 0
 #   python -m rl_zoo3.enjoy --algo ppo --env predef_env/QuantizedElectromechRL-v0 \
 #       --gym-packages predef_env -f logs/ --exp-id 0 -n 4000
-#   python -m rl_zoo3.record_video --algo ppo --env predef_env/QuantizedElectromechRL-v0 \
-#       --gym-packages predef_env -f logs/ --exp-id 0 -n 1000 -o videos/
+#   # rl_zoo3 2.9's record_video has no --gym-packages: import predef_env first
+#   python -c "import predef_env, runpy; runpy.run_module('rl_zoo3.record_video', run_name='__main__')" \
+#       --algo ppo --env predef_env/QuantizedElectromechRL-v0 -f logs/ --exp-id 0 -n 1000 -o videos/
+#
+# (--exp-id 0: the latest run; add -n 2048 to train for a smoke test, --no-render to enjoy
+# without a window.)
 
 # RL task ids: actions are the supply fraction in [-1, 1], observations and rewards O(1).
 predef_env/QuantizedElectromechRL-v0: &rl
