@@ -112,7 +112,7 @@ class BatchResult:
 
 
 def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = None,
-              seeds: Sequence[int] | None = None, policy_spec: str = "analytic",
+              seeds: Sequence[int] | None = None, policy_spec: str | Any = "analytic",
               band: float | None = None, vector: str = "auto") -> BatchResult:
     """Step N closed loops together from start states ``x0`` (N, m) until t_final.
 
@@ -120,11 +120,14 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
     attribute (the adaptive controllers) starts from ``eta_hat0`` (N, m) when given, else
     from its configured value. ``seeds`` seed each environment's reset (random references,
     parameter draws, noise). A run that ends early (diverged) has e = inf from then on.
+    ``policy_spec`` is a spec for :func:`agents.policy.load_policy`, or a policy object with a
+    batched ``predict`` (used as is, e.g. an ablated controller; it is reset first).
     """
     x0 = np.asarray(x0, dtype=float)
     n = x0.shape[0]
     env1 = make_env(run_cfg)  # metadata (dt, horizon, T_j) and the policy's environment
-    policy = load_policy(policy_spec, run_cfg, env1)
+    policy = (load_policy(policy_spec, run_cfg, env1) if isinstance(policy_spec, str)
+              else policy_spec)
     band = run_cfg.band if band is None else float(band)
     n_steps, dt, T = env1.n_steps, env1.dt, env1.T
     venv, backend = make_vector_env(run_cfg, n, vector)
