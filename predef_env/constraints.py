@@ -47,6 +47,7 @@ The degrees merge by max (GEM's default merge) for the per-step penalty.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -115,6 +116,11 @@ def constraint_values(x2, x3, u, M, L):
 
 def violation_degree(value, limit: float, soft_margin: float):
     """Degree in [0, 1]: 0 up to (1 - soft_margin) limit, 1 at the limit; non-finite gives 1."""
+    if isinstance(value, float):  # the single env's path: plain floats are ~20x faster
+        if not math.isfinite(value):
+            return 1.0
+        d = (abs(value) - (1.0 - soft_margin) * limit) / (soft_margin * limit)
+        return 0.0 if d <= 0.0 else (1.0 if d >= 1.0 else d)
     with np.errstate(invalid="ignore", over="ignore"):
         d = (np.abs(value) - (1.0 - soft_margin) * limit) / (soft_margin * limit)
         return np.nan_to_num(np.clip(d, 0.0, 1.0), nan=1.0)
@@ -129,6 +135,11 @@ def monitor(x2, x3, u, M, L, cfg: ConstraintConfig) -> dict:
     """
     values = constraint_values(x2, x3, u, M, L)
     out = {}
+    if all(isinstance(v, float) for v in values):
+        for name, value, limit in zip(CONSTRAINT_NAMES, values, cfg.limits()):
+            out[f"constraint_{name}"] = violation_degree(value, limit, cfg.soft_margin)
+        out["constraint_violated"] = not all(abs(v) <= lim for v, lim in zip(values, cfg.limits()))
+        return out
     violated = False
     with np.errstate(invalid="ignore"):
         for name, value, limit in zip(CONSTRAINT_NAMES, values, cfg.limits()):
@@ -147,8 +158,9 @@ def constrained_reward(reward, terminated, info: dict, mode: str, cfg: Constrain
     """
     if mode == "off":
         return reward, terminated
-    worst = np.maximum(np.maximum(info["constraint_current"], info["constraint_voltage"]),
-                       info["constraint_speed"])
+    degrees = (info["constraint_current"], info["constraint_voltage"], info["constraint_speed"])
+    worst = (max(degrees) if isinstance(degrees[0], float)
+             else np.maximum(np.maximum(degrees[0], degrees[1]), degrees[2]))
     reward = reward - cfg.penalty * worst
     if mode == "terminate":
         hit = info["constraint_violated"]
