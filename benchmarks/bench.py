@@ -23,6 +23,8 @@ process:
   env-steps/s on our env and on Pendulum-v1 (one env; and 8 envs: our vector env through
   ``SB3VecEnvAdapter`` against a DummyVecEnv of Pendulum-v1), and the share of training time
   spent inside the environment's step/reset;
+* the RL ids (``--rl-only`` prints just these): env-steps/s of each with random actions in
+  [-1, 1] (resets included), single env and vector env at N = 1024;
 * rendering (``--render-only`` prints just this table): ``rgb_array`` frames/s of
   ``env.render()`` on our default id after 600 steps (a full 5 s chart window), and of
   step + render (one frame per step, as ``RecordVideo`` records), against Pendulum-v1's
@@ -262,6 +264,27 @@ def controller_rates(repeats: int, window_s: float) -> list[tuple[str, int, floa
     return rows
 
 
+def rl_rows(repeats: int, window_s: float) -> list[tuple[str, int, float, str]]:
+    """Env-steps/s of the RL ids: single env (gymnasium.make) and vector env at N = 1024.
+
+    Actions uniform in [-1, 1] (a random voltage policy): episodes end at the current limit
+    after a few hundred steps, so these rates include the resets (autoreset in the vector env).
+    """
+    from predef_env.tasks import TASKS
+
+    out = []
+    for env_id in TASKS:
+        name = env_id.split("/")[1]
+        out.append((f"ours, {name}, gymnasium.make (random actions, with resets)", 1,
+                    single_env_rate(gym.make(env_id), repeats, window_s), "env-steps/s"))
+        envs = gym.make_vec(env_id, num_envs=1024, vectorization_mode="vector_entry_point")
+        out.append((f"ours, {name}, vector env (make_vec vector_entry_point; backend "
+                    f"{envs.backend})", 1024, vector_env_rate(envs, repeats, window_s),
+                    "env-steps/s"))
+        envs.close()
+    return out
+
+
 def kernel_rates(n: int, repeats: int, window_s: float) -> list[tuple[str, int, float, str]]:
     """The two batched kernels of the vector step on their own, at the default settings."""
     env = predef_env.QuantizedElectromechEnv()
@@ -344,6 +367,8 @@ def main(argv: list[str] | None = None) -> None:
                         "(docs/PERFORMANCE.md)")
     parser.add_argument("--render-only", action="store_true",
                         help="only the rendering frames/s table (printed)")
+    parser.add_argument("--rl-only", action="store_true",
+                        help="only the RL ids' env-steps/s against Pendulum-v1 (printed)")
     args = parser.parse_args(argv)
     quick = args.quick
     warnings.filterwarnings("ignore")
@@ -352,6 +377,12 @@ def main(argv: list[str] | None = None) -> None:
     print(lines[0], flush=True)
     if args.render_only:
         print("\n".join(render_lines(repeats, window)))
+        return
+    if args.rl_only:
+        pend = single_env_rate(gym.make("Pendulum-v1"), repeats, window)
+        print(f"| benchmark | N | env-steps/s | ratio vs Pendulum-v1 ({pend:,.0f}) |\n|---|---:|---:|---:|")
+        for what, n, rate, _ in rl_rows(repeats, window):
+            print(f"| {what} | {n} | {rate:,.0f} | {rate / pend:.2f} |")
         return
 
     import torch
@@ -380,6 +411,7 @@ def main(argv: list[str] | None = None) -> None:
                                           "random_phase": True})
     rows.append(("ours, vector env, random reference + measurement noise + disturbance", 1024,
                  vector_env_rate(envs, repeats, window), "env-steps/s"))
+    rows += rl_rows(repeats, window)
     rows += kernel_rates(4096, repeats, window)
     envs.close()
     for n in sizes:
@@ -397,7 +429,7 @@ def main(argv: list[str] | None = None) -> None:
 
     from stable_baselines3.common.env_util import make_vec_env
 
-    from predef_env.vector import SB3VecEnvAdapter
+    from predef_env import SB3VecEnvAdapter
 
     ppo_steps = 2048 if quick else 4096
     ppo_pend, share = ppo_rate(lambda: gym.make("Pendulum-v1"), ppo_steps)

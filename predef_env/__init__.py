@@ -10,7 +10,14 @@ paper's settings) and the RL-ready ids ``predef_env/QuantizedElectromechRL-v0`` 
     env = gym.make("predef_env/QuantizedElectromech-v0", plant="dawson1994", quantizer=None)
     envs = gym.make_vec("predef_env/QuantizedElectromech-v0", num_envs=1024,
                         vectorization_mode="vector_entry_point")  # QuantizedElectromechVectorEnv
+    venv = predef_env.SB3VecEnvAdapter(envs)  # a Stable-Baselines3 VecEnv (loads SB3 here)
+
+Names whose module imports a heavy package (SB3 and torch) are loaded on first access
+through the ``_LAZY`` name-to-module table (as ``gymnasium.wrappers`` does).
 """
+
+import importlib
+from typing import Any
 
 from gymnasium.envs.registration import register, registry
 
@@ -79,4 +86,21 @@ __all__ = [
     "SmoothStepReference",
     "RandomSmoothReference",
     "make_reference",
+    # loaded on first access (_LAZY)
+    "SB3VecEnvAdapter",
 ]
+
+# Public name -> module that defines it, imported on first access (heavy imports).
+_LAZY = {"SB3VecEnvAdapter": "predef_env.sb3"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later lookups skip this function
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

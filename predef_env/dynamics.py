@@ -26,6 +26,10 @@ accuracy against ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-13) is in the te
 Two entry points share the matrices: :meth:`HeldInputIntegrator.advance` for a batch of
 states (arrays, the vector environment) and :meth:`HeldInputIntegrator.advance_one` for one
 state as plain floats (the single environment; numpy overhead dominates at n = 1).
+:class:`PerRowIntegrator` is the same scheme with one electromechanical plant per row (the
+vector environment with parameter randomisation): its matrices come from one stacked matrix
+exponential per batch of resets, and its step is :meth:`~HeldInputIntegrator.advance_one`'s
+arithmetic on (n,) columns.
 """
 
 from __future__ import annotations
@@ -36,22 +40,135 @@ import numpy as np
 from scipy.linalg import expm
 
 from predef_env.config import check_choice, check_positive
-from predef_env.plant import ElectromechanicalPlant, StrictFeedbackPlant
+from predef_env.plant import (
+    ElectromechanicalPlant,
+    ElectromechParams,
+    StrictFeedbackPlant,
+    electromech_linear_part,
+)
 
-__all__ = ["HeldInputIntegrator"]
+__all__ = ["HeldInputIntegrator", "PerRowIntegrator", "expm_batch", "phi_functions",
+           "etd_matrices", "auto_substeps"]
 
 _H_RATE_TARGET = 0.05  # h * rate per sub-step: 1e-6 relative accuracy with margin (tests)
 
 
+# Pade coefficients b_0..b_m and the 1-norm bounds theta_m of Higham (SIAM J. Matrix Anal.
+# Appl. 26, 2005), Table 2.3 / eq. (2.2): degree m is accurate to unit roundoff below theta_m.
+_PADE = {
+    3: (0.01495585217958292, (120.0, 60.0, 12.0, 1.0)),
+    5: (0.2539398330063230, (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0)),
+    7: (0.9504178996162932, (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0,
+                             56.0, 1.0)),
+    9: (2.097847961257068, (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0,
+                            30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0)),
+    13: (5.371920351148152, (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                             1187353796428800.0, 129060195264000.0, 10559470521600.0,
+                             670442572800.0, 33522128640.0, 1323241920.0, 40840800.0, 960960.0,
+                             16380.0, 182.0, 1.0)),
+}
+
+
+def expm_batch(X: np.ndarray) -> np.ndarray:
+    """e^X for a stack of square matrices X (..., m, m), as stacked numpy operations.
+
+    Scaling and squaring with a diagonal Pade approximant (Higham 2005): the degree is the
+    smallest in (3, 5, 7, 9, 13) whose bound covers the largest 1-norm of the stack (13 with
+    scaling beyond that); each matrix is scaled by its own 2^-s and squared s times. Agrees
+    with ``scipy.linalg.expm`` (which loops over a stack in Python) to rounding.
+    """
+    X = np.asarray(X, dtype=float)
+    if X.size == 0:
+        return X.copy()
+    eye = np.eye(X.shape[-1])
+    norm = np.max(np.sum(np.abs(X), axis=-2), axis=-1)  # 1-norm of each matrix
+    s = np.zeros(norm.shape, dtype=np.int64)
+    degree = next((d for d in (3, 5, 7, 9) if norm.max() <= _PADE[d][0]), 13)
+    if degree == 13:
+        s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / _PADE[13][0]))).astype(np.int64)
+        X = X / np.exp2(s)[..., None, None]
+    b = _PADE[degree][1]
+    X2 = X @ X
+    if degree == 13:
+        X4 = X2 @ X2
+        X6 = X4 @ X2
+        U = X @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2)
+                 + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
+        V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 \
+            + b[0] * eye
+    else:
+        powers = [eye, X2]
+        for _ in range(2, degree // 2 + 1):
+            powers.append(powers[-1] @ X2)
+        U = X @ sum(b[2 * j + 1] * P for j, P in enumerate(powers))
+        V = sum(b[2 * j] * P for j, P in enumerate(powers))
+    R = np.linalg.solve(V - U, V + U)
+    for j in range(int(s.max(initial=0))):
+        R = np.where((s > j)[..., None, None], R @ R, R)
+    return R
+
+
 def phi_functions(X: np.ndarray, k_max: int = 3) -> list[np.ndarray]:
-    """[e^X, phi_1(X), .., phi_kmax(X)], phi_k(X) = sum_j X^j/(j+k)!, from one block expm."""
-    m = X.shape[0]
-    big = np.zeros(((k_max + 1) * m,) * 2)
-    big[:m, :m] = X
+    """[e^X, phi_1(X), .., phi_kmax(X)], phi_k(X) = sum_j X^j/(j+k)!, from one block expm.
+
+    X is (m, m) (``scipy.linalg.expm``) or a stack (..., m, m) (:func:`expm_batch`).
+    """
+    m = X.shape[-1]
+    big = np.zeros(X.shape[:-2] + ((k_max + 1) * m,) * 2)
+    big[..., :m, :m] = X
     for k in range(k_max):
-        big[k * m:(k + 1) * m, (k + 1) * m:(k + 2) * m] = np.eye(m)
-    top = expm(big)[:m]
-    return [top[:, k * m:(k + 1) * m] for k in range(k_max + 1)]
+        big[..., k * m:(k + 1) * m, (k + 1) * m:(k + 2) * m] = np.eye(m)
+    top = (expm(big) if X.ndim == 2 else expm_batch(big))[..., :m, :]
+    return [top[..., k * m:(k + 1) * m] for k in range(k_max + 1)]
+
+
+def etd_matrices(A: np.ndarray, h: float | np.ndarray) -> dict[str, np.ndarray]:
+    """The ETDRK4 matrices for x' = A x + N with step h (module docstring).
+
+    A (m, m) or (..., m, m), h a float or an array broadcasting against A (e.g. (n, 1, 1)).
+    Returns E = e^{hA}, E2 = e^{hA/2}, P = h/2 phi_1(hA/2), the weights W1, W2, W3 of N(x),
+    N(a) + N(b) and N(c), and F = h phi_1(hA) (the exact response to held inputs).
+    """
+    E, p1, p2, p3 = phi_functions(A * h)
+    E2, p1_half = phi_functions(A * h / 2, 1)
+    return {"E": E, "E2": E2, "P": (h / 2) * p1_half, "W1": h * (p1 - 3 * p2 + 4 * p3),
+            "W2": h * 2 * (p2 - 2 * p3), "W3": h * (4 * p3 - p2), "F": h * p1}
+
+
+def etd_matrices_batch(A: np.ndarray, h: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`etd_matrices` for a stack A (k, m, m) with steps h (k,), in one batched expm.
+
+    With t = h/2, the exponential of the block matrix ``t [[A, I, 0, 0], [0, 0, I, 0],
+    [0, 0, 0, I], [0, 0, 0, 0]]`` has the top block row ``[e^{tA}, t phi_1(tA), t^2 phi_2(tA),
+    t^3 phi_3(tA)]`` (the half step: E2 and P), and its square that of 2t = h (the full
+    step). The block's norm is about h |A|, so a low Pade degree suffices (no norm-1
+    identity blocks as in :func:`phi_functions`). Agrees with :func:`etd_matrices` to
+    rounding.
+    """
+    A = np.asarray(A, dtype=float)
+    k, m = A.shape[0], A.shape[-1]
+    h = np.asarray(h, dtype=float).reshape(k, 1, 1)
+    t = h / 2
+    big = np.zeros((k, 4 * m, 4 * m))
+    big[:, :m, :m] = A * t
+    for j in range(3):
+        big[:, j * m:(j + 1) * m, (j + 1) * m:(j + 2) * m] = t * np.eye(m)
+    R = expm_batch(big)
+    top = R[:, :m, :] @ R  # top block row of e^{h block} = (e^{t block})^2
+    H1, H2, H3 = (top[:, :, j * m:(j + 1) * m] for j in (1, 2, 3))  # h^j phi_j(hA)
+    return {"E": top[:, :, :m], "E2": R[:, :m, :m], "P": R[:, :m, m:2 * m],
+            "W1": H1 - 3 * H2 / h + 4 * H3 / h**2, "W2": 2 * H2 / h - 4 * H3 / h**2,
+            "W3": 4 * H3 / h**2 - H2 / h, "F": H1}
+
+
+def auto_substeps(dt: float, rate: float | np.ndarray) -> int | np.ndarray:
+    """Sub-steps per period for a stiffness ``rate`` (1/s): ceil(dt rate / 0.05), at least 1.
+
+    ``rate`` a float (returns an int) or an array (returns an int64 array).
+    """
+    if np.ndim(rate):
+        return np.maximum(1, np.ceil(dt * np.asarray(rate) / _H_RATE_TARGET)).astype(np.int64)
+    return max(1, math.ceil(dt * rate / _H_RATE_TARGET))
 
 
 class HeldInputIntegrator:
@@ -66,7 +183,7 @@ class HeldInputIntegrator:
             rate = plant.stiffness
             if method == "rk4":
                 rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(plant.A)))))
-            substeps = max(1, math.ceil(self.dt * rate / _H_RATE_TARGET))
+            substeps = auto_substeps(self.dt, rate)
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
         self.substeps = int(substeps)
@@ -76,14 +193,10 @@ class HeldInputIntegrator:
         self.disturbance_index = 1 if m >= 2 else 0
         self.e_d = np.zeros(m)
         self.e_d[self.disturbance_index] = 1.0
-        E, p1, p2, p3 = phi_functions(plant.A * h)
-        E2, p1_half = phi_functions(plant.A * h / 2, 1)
-        self.E, self.E2 = E, E2
-        self.P = (h / 2) * p1_half  # h/2 phi_1(hA/2)
-        self.W1 = h * (p1 - 3 * p2 + 4 * p3)
-        self.W2 = h * 2 * (p2 - 2 * p3)
-        self.W3 = h * (4 * p3 - p2)
-        self.F = h * p1  # exact response to the held inputs
+        mats = etd_matrices(plant.A, h)
+        self.E, self.E2, self.P = mats["E"], mats["E2"], mats["P"]  # P = h/2 phi_1(hA/2)
+        self.W1, self.W2, self.W3 = mats["W1"], mats["W2"], mats["W3"]
+        self.F = mats["F"]  # exact response to the held inputs
         # Scalar fast path for the electromechanical plant: N(x) = (0, -N/M sin x1 + d, q).
         self._electromech = isinstance(plant, ElectromechanicalPlant)
         if self._electromech:
@@ -170,3 +283,152 @@ class HeldInputIntegrator:
                           e10 * x0 + e11 * x1 + e12 * x2 + w11 * su + v11 * sab + z11 * sc + f1,
                           e20 * x0 + e21 * x1 + e22 * x2 + w21 * su + v21 * sab + z21 * sc + f2)
         return [x0, x1, x2]
+
+
+class PerRowIntegrator:
+    """:class:`HeldInputIntegrator` with its own electromechanical plant in each of n rows.
+
+    The vector environment's plants under parameter randomisation. :meth:`set_plants` gives
+    rows new parameters (a batch from :meth:`ElectromechParams.scaled
+    <predef_env.plant.ElectromechParams.scaled>`): their sub-step counts (automatic as in
+    :class:`HeldInputIntegrator`, per row, unless ``substeps`` is given) and matrices (one
+    stacked expm for the batch). :meth:`advance` steps all rows: for ETDRK4 the arithmetic
+    of :meth:`HeldInputIntegrator.advance_one` on (n,) columns (the same numbers as each
+    row's own integrator, up to numpy's sin against math.sin), for RK4 the batched RK4 with
+    per-row A. Rows with fewer sub-steps than others keep their state on the extra ones.
+
+    Args:
+        n: number of rows.
+        dt: control period (s).
+        substeps: sub-steps per period for every row, or None (automatic, per row).
+        method: ``"etdrk4"`` or ``"rk4"``.
+    """
+
+    def __init__(self, n: int, dt: float, substeps: int | None = None, method: str = "etdrk4"):
+        self.n = int(n)
+        self.dt = check_positive("dt", dt)
+        self.method = check_choice("integrator", method, ("etdrk4", "rk4"))
+        if substeps is not None and (int(substeps) != substeps or substeps < 1):
+            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        self._fixed_substeps = None if substeps is None else int(substeps)
+        self.substeps = np.ones(self.n, dtype=np.int64)
+        self.n_over_m = np.zeros(self.n)
+        self.A = np.zeros((self.n, 3, 3))
+        # ETDRK4 coefficients as (matrix row, column, n), each plant's entries along the
+        # last axis. Of P, W1..W3 and F only the columns that meet N = (0, s(x) + d, q)
+        # (column 1: s and d; column 2: q). GP = [E2 | P col 1] acts on (x, s(x)), and
+        # EW = [E | W1 W2 W3 col 1] on (x, s(x), s(a) + s(b), s(c)).
+        self._GP = np.zeros((3, 4, self.n))
+        self._EW = np.zeros((3, 6, self.n))
+        self._F1, self._F2, self._P2 = (np.zeros((3, self.n)) for _ in range(3))
+        self._tails: list | None = None
+
+    def set_plants(self, rows: np.ndarray, params: ElectromechParams) -> None:
+        """Give ``rows`` (k,) the plants of ``params`` (fields (k,) arrays, or floats)."""
+        rows = np.asarray(rows)
+        k = rows.size
+        c = np.broadcast_to(params.N / params.M, (k,))
+        A = np.broadcast_to(np.diag(np.ones(2), k=1) + electromech_linear_part(params), (k, 3, 3))
+        if self._fixed_substeps is not None:
+            sub = np.full(k, self._fixed_substeps, dtype=np.int64)
+        else:
+            rate = np.sqrt(c)  # the plant's stiffness, as ElectromechanicalPlant declares it
+            if self.method == "rk4":
+                rate = np.maximum(rate, np.max(np.abs(np.linalg.eigvals(A)), axis=-1))
+            sub = auto_substeps(self.dt, rate)
+        self.substeps[rows] = sub
+        self._tails = None  # rows with extra sub-steps, gathered again on the next advance
+        self.n_over_m[rows] = c
+        self.A[rows] = A
+        if self.method == "etdrk4" and k:
+            mats = etd_matrices_batch(A, self.dt / sub)
+            self._GP[:, :3, rows] = np.moveaxis(mats["E2"], 0, -1)
+            self._GP[:, 3, rows] = mats["P"][:, :, 1].T
+            self._EW[:, :3, rows] = np.moveaxis(mats["E"], 0, -1)
+            for j, key in enumerate(("W1", "W2", "W3")):
+                self._EW[:, 3 + j, rows] = mats[key][:, :, 1].T
+            self._F1[:, rows] = mats["F"][:, :, 1].T
+            self._F2[:, rows] = mats["F"][:, :, 2].T
+            self._P2[:, rows] = mats["P"][:, :, 2].T
+
+    def advance(self, x: np.ndarray, q: np.ndarray, d: np.ndarray | None = None) -> np.ndarray:
+        """States after one period: x (n, m), q (n,), held disturbance d (n,) -> (n, m)."""
+        x = np.asarray(x, dtype=float)
+        q = np.asarray(q, dtype=float)
+        n_sub = int(self.substeps.max())
+        if self.method == "rk4":
+            return self._rk4(x, q, d, n_sub, bool((self.substeps != n_sub).any()))
+        Z = np.empty((6, x.shape[0]))  # x, s(x), s(a) + s(b), s(c): see _etd_substep
+        Z[:3] = x.T
+        coef = (self._GP, self._EW, -self.n_over_m, self._F1, self._F2, self._P2)
+        n_all = int(self.substeps.min())
+        f, pq = _held_inputs(coef, q, d)
+        for _ in range(n_all):
+            _etd_substep(Z, coef, f, pq)
+        # Rows with more sub-steps: the extra ones on those rows only.
+        if n_all < n_sub:
+            if self._tails is None:
+                self._tails = [self._rows_coef(np.flatnonzero(self.substeps > s))
+                               for s in range(n_all, n_sub)]
+            for live, sub_coef in self._tails:
+                Zl = Z[:, live]
+                sub_d = None if d is None else d[live]
+                _etd_substep(Zl, sub_coef, *_held_inputs(sub_coef, q[live], sub_d))
+                Z[:, live] = Zl
+        return Z[:3].T.copy()
+
+    def _rows_coef(self, live: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """The ETDRK4 coefficients of rows ``live`` (for the rows with extra sub-steps)."""
+        return live, (self._GP[:, :, live], self._EW[:, :, live], -self.n_over_m[live],
+                      self._F1[:, live], self._F2[:, live], self._P2[:, live])
+
+    def _rk4(self, x, q, d, n_sub, ragged):
+        h = (self.dt / self.substeps)[:, None]
+        forcing = np.zeros_like(x)
+        forcing[:, 2] = q
+        if d is not None:
+            forcing[:, 1] = d
+        A, c = self.A, self.n_over_m
+
+        def F(z):  # the whole right-hand side, per-row A, the held inputs in forcing
+            out = np.einsum("nij,nj->ni", A, z) + forcing
+            out[:, 1] -= c * np.sin(z[:, 0])
+            return out
+
+        for s in range(n_sub):
+            k1 = F(x)
+            k2 = F(x + (h / 2) * k1)
+            k3 = F(x + (h / 2) * k2)
+            k4 = F(x + h * k3)
+            y = x + (h / 6) * (k1 + 2.0 * (k2 + k3) + k4)
+            x = np.where((s < self.substeps)[:, None], y, x) if ragged else y
+        return x
+
+
+def _held_inputs(coef: tuple, q: np.ndarray, d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """f = F (0, d, q) and pq = P (0, d, q) (3, n), as advance_one (its d = 0 is no d term)."""
+    GP, _, _, F1, F2, P2 = coef
+    if d is None:
+        return F2 * q, P2 * q
+    return F1 * d + F2 * q, GP[:, 3] * d + P2 * q
+
+
+def _etd_substep(Z: np.ndarray, coef: tuple, f: np.ndarray, pq: np.ndarray) -> None:
+    """One ETDRK4 sub-step of :class:`PerRowIntegrator`, in place on Z[:3] (the states).
+
+    advance_one's arithmetic in its order, one row per state; einsum sums a row of a
+    coefficient matrix times Z left to right, as advance_one's expressions do. Z (6, n) holds
+    x, then s(x), s(a) + s(b) and s(c) (s(z) = -N/M sin z_0), which EW = [E | W1 W2 W3] and
+    GP = [E2 | P] multiply.
+    """
+    GP, EW, neg_c = coef[:3]
+    sin, einsum = np.sin, np.einsum
+    X, su = Z[:3], Z[3]
+    G0, p01, pq0 = GP[0, :3], GP[0, 3], pq[0]
+    np.multiply(neg_c, sin(X[0]), out=su)
+    a = einsum("ijn,jn->in", GP, Z[:4]) + pq
+    sa = neg_c * sin(a[0])
+    sb = neg_c * sin(einsum("jn,jn->n", G0, X) + p01 * sa + pq0)
+    np.add(sa, sb, out=Z[4])
+    np.multiply(neg_c, sin(einsum("jn,jn->n", G0, a) + p01 * (2.0 * sb - su) + pq0), out=Z[5])
+    X[...] = einsum("ijn,jn->in", EW, Z) + f

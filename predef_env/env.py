@@ -75,16 +75,20 @@ from predef_env.config import (
 )
 from predef_env.constraints import ConstraintConfig, check_mode, constrained_reward, monitor
 from predef_env.dynamics import HeldInputIntegrator
-from predef_env.plant import ElectromechanicalPlant, StrictFeedbackPlant, make_plant
+from predef_env.plant import (
+    RANDOMIZED_PARAMS,
+    ElectromechanicalPlant,
+    StrictFeedbackPlant,
+    make_plant,
+)
 from predef_env.quantizer import Quantizer, make_quantizer
 from predef_env.reference import Reference, make_reference
 
 __all__ = ["QuantizedElectromechEnv", "EnvConfig", "RewardConfig", "task_reward",
-           "observation_entries", "step_info", "load_disturbance"]
+           "observation_entries", "step_info", "load_disturbance", "episode_constants"]
 
 RENDER_MODES = ("human", "rgb_array")  # frames drawn by predef_env.rendering
 PAPER_QUANTIZER = {"rho": 0.96, "u_min": 0.99}
-_RANDOMIZED = ("J", "m", "B0", "R", "L", "R0", "M0", "L0", "K_B", "Kt")
 
 
 @dataclasses.dataclass
@@ -221,6 +225,19 @@ def load_disturbance(k, dt: float, bias: float, amplitude: float, omega: float, 
     return bias + amplitude * sin(omega * k * dt + phase)
 
 
+def episode_constants(params, v0_max: float | None, u_max: float, supply_fraction: bool):
+    """Per-episode constants of the true plant, for floats or (n,) arrays of parameters.
+
+    Returns (M, L, u per unit action, q observation factor): M and L of the
+    :class:`~predef_env.plant.ElectromechParams` ``params`` (NaN for None; the constraint
+    monitor's I = M x3), and with ``supply_fraction`` u = a v0_max/(M L) per unit action and
+    the factor u_max/(that) of the q entry (else 1 and 1).
+    """
+    M, L = (math.nan, math.nan) if params is None else (params.M, params.L)
+    u_per_a = v0_max / (M * L) if supply_fraction else 1.0
+    return M, L, u_per_a, (u_max / u_per_a if supply_fraction else 1.0)
+
+
 def _per_state(name: str, value: Any, m: int, check=check_nonnegative) -> list[float]:
     if isinstance(value, (int, float)):
         value = [value] * m
@@ -327,12 +344,9 @@ class QuantizedElectromechEnv(gym.Env):
     # --- construction helpers --------------------------------------------------------------
     def _set_episode_plant(self, plant: StrictFeedbackPlant) -> None:
         """Per-episode constants of the true plant: M, L (constraints) and u per unit action."""
-        if isinstance(plant, ElectromechanicalPlant):
-            self._M, self._L = plant.params.M, plant.params.L
-        else:
-            self._M = self._L = math.nan
-        self._u_per_a = plant.u_from_voltage(self.config.v0_max) if self._fraction else 1.0
-        self._q_factor = self.u_max / self._u_per_a if self._fraction else 1.0
+        params = plant.params if isinstance(plant, ElectromechanicalPlant) else None
+        self._M, self._L, self._u_per_a, self._q_factor = episode_constants(
+            params, self.config.v0_max, self.u_max, self._fraction)
 
     def _max_q_factor(self) -> float:
         """Largest ``_q_factor`` over the randomisation box (1 without randomisation).
@@ -365,6 +379,23 @@ class QuantizedElectromechEnv(gym.Env):
         """Time of the current state (s)."""
         return self._k * self.dt
 
+    @property
+    def integrator(self) -> HeldInputIntegrator:
+        """The held-input integrator of this episode's plant."""
+        return self._integrator
+
+    @property
+    def action_bound(self) -> float:
+        """The action bound a_max (float64): u_max, or 1 with action_units "supply_fraction"."""
+        return self._a_max
+
+    @property
+    def disturbance(self) -> dict[str, Any]:
+        """The load disturbance's settings: bias, amplitude (rad/s^2), omega (rad/s),
+        random_phase (bool), and ``on`` (bias or amplitude nonzero)."""
+        return {"bias": self._dist_bias, "amplitude": self._dist_amp, "omega": self._dist_omega,
+                "random_phase": self._dist_random_phase, "on": self._disturbed}
+
     # --- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -392,8 +423,9 @@ class QuantizedElectromechEnv(gym.Env):
 
         x(0) (options, config or U(-x0_range, x0_range)), then the plant's parameters, the
         reference's parameters and the disturbance phase. Sets ``plant``, ``_integrator``,
-        the reference and ``_dist_phase``. The vector env calls it once per sub-environment
-        with that sub-environment's generator, so both consume their generators alike.
+        the reference and ``_dist_phase``. The vector env's
+        :class:`~predef_env.randomization.SubEnvRandomness` draws the same numbers in the
+        same order from each sub-environment's generator (tests/test_vector.py checks it).
         """
         if "x0" in options:
             x0 = self._check_x0(options["x0"], "options['x0']")
@@ -411,9 +443,7 @@ class QuantizedElectromechEnv(gym.Env):
     def _randomize_plant(self, rng: np.random.Generator) -> None:
         f = self.config.param_randomization
         nominal = self._nominal_plant.params
-        factors = rng.uniform(1.0 - f, 1.0 + f, len(_RANDOMIZED))
-        params = nominal.replace(**{k: getattr(nominal, k) * float(c)
-                                    for k, c in zip(_RANDOMIZED, factors)})
+        params = nominal.scaled(rng.uniform(1.0 - f, 1.0 + f, len(RANDOMIZED_PARAMS)))
         self.plant = ElectromechanicalPlant(params, preset=self._nominal_plant.preset)
         self._integrator = self._make_integrator(self.plant)
         self._set_episode_plant(self.plant)

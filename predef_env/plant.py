@@ -49,6 +49,8 @@ from predef_env.config import ConfigError, _as_float, check_choice, check_positi
 __all__ = [
     "ElectromechParams",
     "PRESETS",
+    "RANDOMIZED_PARAMS",
+    "electromech_linear_part",
     "StrictFeedbackPlant",
     "ElectromechanicalPlant",
     "make_plant",
@@ -111,6 +113,45 @@ class ElectromechParams:
     def replace(self, **overrides: Any) -> ElectromechParams:
         reject_unknown("plant", overrides, [f.name for f in dataclasses.fields(self)])
         return dataclasses.replace(self, **overrides)
+
+    def scaled(self, factors: np.ndarray) -> ElectromechParams:
+        """Parameters with each of :data:`RANDOMIZED_PARAMS` times its factor.
+
+        ``factors`` (len(RANDOMIZED_PARAMS),) > 0, in the order of :data:`RANDOMIZED_PARAMS`:
+        one parameter set (validated). ``factors`` (n, len(RANDOMIZED_PARAMS)): a batch of n
+        sets whose randomised fields are (n,) arrays (the others stay floats), so ``M``,
+        ``N``, ``B`` and ``c_R`` are (n,) arrays, row i the same numbers as
+        ``scaled(factors[i])``; not validated again (positive factors keep fields positive).
+        """
+        factors = np.asarray(factors, dtype=float)
+        if factors.ndim == 1:
+            return self.replace(**{name: getattr(self, name) * float(c)
+                                   for name, c in zip(RANDOMIZED_PARAMS, factors)})
+        out = object.__new__(ElectromechParams)
+        for f in dataclasses.fields(self):
+            object.__setattr__(out, f.name, getattr(self, f.name))
+        for j, name in enumerate(RANDOMIZED_PARAMS):
+            object.__setattr__(out, name, getattr(self, name) * factors[:, j])
+        return out
+
+
+# The parameters that ``param_randomization`` scales, each by its own factor U(1-f, 1+f),
+# drawn in this order (G, n_form and x3_resistance stay).
+RANDOMIZED_PARAMS = ("J", "m", "B0", "R", "L", "R0", "M0", "L0", "K_B", "Kt")
+
+
+def electromech_linear_part(params: ElectromechParams) -> np.ndarray:
+    """The linear part of g (B/M, K_B/(M L) and c_R terms): (3, 3), or (n, 3, 3) for a batch.
+
+    ``params`` may hold (n,) arrays (:meth:`ElectromechParams.scaled`).
+    """
+    M, L = params.M, params.L
+    shape = np.shape(M)
+    out = np.zeros(shape + (3, 3))
+    out[..., 1, 1] = -params.B / M
+    out[..., 2, 1] = -params.K_B / (M * L)
+    out[..., 2, 2] = -params.c_R
+    return out
 
 
 PRESETS: dict[str, ElectromechParams] = {
@@ -181,13 +222,9 @@ class ElectromechanicalPlant(StrictFeedbackPlant):
     def __init__(self, params: ElectromechParams, preset: str | None = None):
         self.params = params
         self.preset = preset
-        M, L = params.M, params.L
+        M = params.M
         self.n_over_m = params.N / M
-        linear = np.array([
-            [0.0, 0.0, 0.0],
-            [0.0, -params.B / M, 0.0],
-            [0.0, -params.K_B / (M * L), -params.c_R],
-        ])
+        linear = electromech_linear_part(params)
         # The remainder's fastest rate is the small-angle pendulum frequency sqrt(N/M).
         super().__init__(self._sin_term, order=3, linear=linear,
                          stiffness=math.sqrt(self.n_over_m))

@@ -37,6 +37,8 @@ __all__ = [
     "SmoothStepReference",
     "RandomSmoothReference",
     "SwitchedReference",
+    "MultiSineRows",
+    "sine_sum",
     "make_reference",
 ]
 
@@ -66,8 +68,12 @@ class Reference:
         raise NotImplementedError
 
 
-def _sines(t, amplitudes, omegas, phases, offset, order):
-    """Sum_i A_i sin(w_i t + phi_i) + offset and its derivatives, closed form."""
+def sine_sum(t, amplitudes, omegas, phases, offset, order):
+    """Sum_i A_i sin(w_i t + phi_i) + offset and its derivatives, closed form.
+
+    Returns (order + 1,) + shape(t); the i-th amplitude, omega and phase may be arrays that
+    broadcast against t.
+    """
     t = np.asarray(t, dtype=float)
     out = np.zeros((order + 1,) + t.shape)
     for a, w, ph in zip(amplitudes, omegas, phases):
@@ -92,7 +98,7 @@ class SineReference(Reference):
         self.offset = _as_float("reference.offset", offset)
 
     def derivatives(self, t, order):
-        return _sines(t, (self.amplitude,), (self.omega,), (self.phase,), self.offset, order)
+        return sine_sum(t, (self.amplitude,), (self.omega,), (self.phase,), self.offset, order)
 
     def derivatives_list(self, t, order):
         arg = self.omega * t + self.phase
@@ -128,7 +134,7 @@ class MultiSineReference(Reference):
         self.offset = _as_float("reference.offset", offset)
 
     def derivatives(self, t, order):
-        return _sines(t, self.amplitudes, self.omegas, self.phases, self.offset, order)
+        return sine_sum(t, self.amplitudes, self.omegas, self.phases, self.offset, order)
 
     def bound(self, order):
         return abs(self.offset) + sum(abs(a) * max(1.0, w) ** order
@@ -201,11 +207,19 @@ class RandomSmoothReference(Reference):
         self._current = MultiSineReference([self.amplitude], [self.omega_min])
         self.reset(np.random.default_rng(0))
 
-    def reset(self, rng=None):
-        rng = np.random.default_rng() if rng is None else rng
+    def draw(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One episode's (amplitudes, omegas, phases), each (n_components,), from ``rng``.
+
+        Draws omegas, then phases, then the Dirichlet split (the order :meth:`reset` uses);
+        the vector env calls it with each sub-environment's generator.
+        """
         w = rng.uniform(self.omega_min, self.omega_max, self.n_components)
         ph = rng.uniform(0.0, 2.0 * math.pi, self.n_components)
         a = self.amplitude * rng.dirichlet(np.ones(self.n_components))
+        return a, w, ph
+
+    def reset(self, rng=None):
+        a, w, ph = self.draw(np.random.default_rng() if rng is None else rng)
         self._current = MultiSineReference(a.tolist(), w.tolist(), ph.tolist())
 
     def derivatives(self, t, order):
@@ -307,6 +321,54 @@ def _range(name: str, value: Any, check) -> tuple[float, float]:
     if hi < lo:
         raise ConfigError(f"{name} must have low <= high, got {value!r}")
     return lo, hi
+
+
+class MultiSineRows:
+    """Multi-sines with their own parameters in each of n rows (the vector env's references).
+
+    Row i is ``sum_c A_ic sin(w_ic t + phi_ic)`` (no offset), as a
+    :class:`MultiSineReference` with those parameters, and :meth:`derivatives` gives the
+    same numbers as its ``derivatives`` (the same operations in the same order, with
+    A w^k and the sign of each derivative's sin/cos precomputed when a row is set).
+
+    Args:
+        n: number of rows.
+        n_components: sines per row.
+        order: highest derivative returned.
+    """
+
+    def __init__(self, n: int, n_components: int, order: int):
+        self.order = order
+        self._omega = np.zeros((n_components, n))
+        self._phase = np.zeros((n_components, n))
+        self._coef = np.zeros((order + 1, n_components, n))  # +-A w^k
+
+    def set_rows(self, rows: np.ndarray, amplitudes: np.ndarray, omegas: np.ndarray,
+                 phases: np.ndarray) -> None:
+        """Parameters of ``rows`` (k,): amplitudes, omegas (rad/s), phases (rad), each (k, C)."""
+        a, w = np.asarray(amplitudes, dtype=float).T, np.asarray(omegas, dtype=float).T
+        self._omega[:, rows] = w
+        self._phase[:, rows] = np.asarray(phases, dtype=float).T
+        for k in range(self.order + 1):
+            # d^k/dt^k sin = sin, cos, -sin, -cos: the sign goes into the coefficient.
+            self._coef[k][:, rows] = (a * w**k) * (1.0 if k % 4 < 2 else -1.0)
+
+    def derivatives(self, t: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """y_r..y_r^(order) (order+1, len(t)) at times t (s) of ``rows`` (None: all rows)."""
+        w, ph, coef = self._omega, self._phase, self._coef
+        if rows is not None:
+            w, ph, coef = w[:, rows], ph[:, rows], coef[:, :, rows]
+        arg = w * t + ph
+        s, c = np.sin(arg), np.cos(arg)
+        out = np.empty((self.order + 1, arg.shape[1]))
+        for k in range(self.order + 1):
+            terms = coef[k] * (s if k % 2 == 0 else c)
+            # Summed over components in order, as MultiSineReference accumulates them.
+            acc = out[k]
+            np.copyto(acc, terms[0])
+            for term in terms[1:]:
+                acc += term
+        return out
 
 
 _KINDS = {

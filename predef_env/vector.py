@@ -1,4 +1,4 @@
-"""QuantizedElectromechVectorEnv: N environments stepped as numpy arrays, and an SB3 adapter.
+"""QuantizedElectromechVectorEnv: N environments stepped as numpy arrays.
 
 :class:`QuantizedElectromechVectorEnv` is a :class:`gymnasium.vector.VectorEnv` whose
 sub-environments are rows of arrays. It runs the same code as the single environment
@@ -6,20 +6,23 @@ sub-environments are rows of arrays. It runs the same code as the single environ
 :meth:`HeldInputIntegrator.advance <predef_env.dynamics.HeldInputIntegrator.advance>`, the
 batched quantizer :meth:`Quantizer.batch <predef_env.quantizer.Quantizer.batch>`, and, from
 :mod:`predef_env.env`, :func:`task_reward`, :func:`observation_entries`, :func:`step_info`,
-:func:`load_disturbance` and the episode draws (``_draw_episode``) of a template single env
-built from the same config, which also supplies the spaces, scales and bounds. That is the
+:func:`load_disturbance` and :func:`episode_constants`; a template single env built from the
+same config supplies the spaces, scales and bounds. That is the
 ``"arrays"`` backend; for a few environments (N <= ``LOOP_MAX_ENVS`` by default) the
 ``"loop"`` backend steps N single envs in turn instead, because there the fixed cost of the
 array operations (hundreds of us per step) exceeds N single steps (tens of us each).
 
 Equivalence: each sub-environment has its own generator (``np_random`` of a single env) and
 consumes it in the single env's order (x(0), plant parameters, reference, disturbance phase,
-then measurement noise per observation), so ``reset(seed=[s_0, .., s_{N-1}])`` followed by
-the same actions reproduces N single environments reset with those seeds: states, obs,
-rewards, terminations, truncations and infos agree to rounding (1e-9; the batched kernel and
-numpy's sin differ from the scalar paths by a few ulp). With parameter randomisation each
-sub-environment has its own plant and is advanced by its own integrator's scalar path (a
-Python loop: exact, slower); measurement noise is drawn per sub-environment (a loop too).
+then measurement noise per observation; :mod:`predef_env.randomization`), so
+``reset(seed=[s_0, .., s_{N-1}])`` followed by the same actions reproduces N single
+environments reset with those seeds: states, obs, rewards, terminations, truncations and
+infos agree to rounding (1e-9; the batched kernel differs from the scalar path by a few
+ulp). Randomised tasks stay array code: with parameter randomisation each row has its own
+plant in a :class:`~predef_env.dynamics.PerRowIntegrator` (its matrices from one batched
+matrix exponential per batch of resets), random references are
+:class:`~predef_env.reference.MultiSineRows`, the disturbance phase is an (N,) array, and
+measurement noise is drawn in blocks per sub-environment and served by indexing.
 
 Autoreset (``metadata["autoreset_mode"]``, Gymnasium 1.x): ``NEXT_STEP`` (default, as
 Gymnasium's own vector envs): the step after an episode ends resets that sub-environment,
@@ -32,40 +35,40 @@ info are the reset ones, ``info["final_obs"]`` / ``info["final_info"]`` hold the
 quantizer_switches, diverged, action_clipped), each with its ``_key`` mask as in
 :class:`gymnasium.vector.SyncVectorEnv`.
 
-:class:`SB3VecEnvAdapter` presents the vector env as a Stable-Baselines3 ``VecEnv``
-(same-step reset, ``infos`` a list with ``terminal_observation`` and ``TimeLimit.truncated``).
-It is defined on first access, so that importing this module does not import SB3 (and torch).
+:class:`predef_env.sb3.SB3VecEnvAdapter` presents it as a Stable-Baselines3 ``VecEnv``.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from predef_env.config import ConfigError, check_choice, from_dict
 from predef_env.constraints import INFO_DTYPES as _CONSTRAINT_DTYPES
 from predef_env.constraints import constrained_reward, monitor
+from predef_env.dynamics import HeldInputIntegrator, PerRowIntegrator
 from predef_env.env import (
     RENDER_MODES,
     EnvConfig,
     QuantizedElectromechEnv,
+    episode_constants,
     load_disturbance,
     observation_entries,
     step_info,
     task_reward,
 )
-from predef_env.reference import RandomSmoothReference, Reference, _sines
+from predef_env.plant import ElectromechanicalPlant
+from predef_env.randomization import SubEnvRandomness
+from predef_env.reference import MultiSineRows, RandomSmoothReference, Reference
 
-__all__ = ["QuantizedElectromechVectorEnv", "SB3VecEnvAdapter"]  # noqa: F822 (module __getattr__)
+__all__ = ["QuantizedElectromechVectorEnv"]
 
 LOOP_MAX_ENVS = 8  # backend="auto": the loop backend up to this N (measured crossover ~16)
 
@@ -142,41 +145,48 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self.obs_index = env.obs_index
         self.quantizer = env.quantizer
         self.reference = env.reference
-        self._nominal_integrator = env._integrator
+        self._nominal_integrator: HeldInputIntegrator = env.integrator
         self._bound = np.array(env.divergence_bound)
         self._noise_std = np.array(env.noise_std)
         self._noise_cols = np.flatnonzero(self._noise_std)
-        self._inv_scale = None if env._inv_scale is None else np.array(env._inv_scale)
-        self._obs_high = env._obs_high
+        self._inv_scale = 1.0 / env.obs_scale if config.normalize_obs else None
+        self._obs_high = env.observation_space.high
         self._randomized = bool(config.param_randomization)
-        self._random_phase = env._dist_random_phase
+        self._disturbance = env.disturbance
         # References: shared (deterministic), per-env multi-sine parameters ("random"), or
         # per-env copies evaluated in a loop (any other reference with a random reset).
         ref = env.reference
         if isinstance(ref, RandomSmoothReference):
             self._ref_kind = "random"
-            shape = (n, ref.n_components)
-            self._ref_a, self._ref_w, self._ref_ph = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+            self._ref_rows = MultiSineRows(n, ref.n_components, m)
         elif type(ref).reset is Reference.reset:
             self._ref_kind = "shared"
         else:
             self._ref_kind = "copies"
             self._refs: list[Reference] = [copy.deepcopy(ref) for _ in range(n)]
+        self._random = SubEnvRandomness(n, None if env.x0_fixed is not None else env.x0_range,
+                                        config.param_randomization, ref,
+                                        self._disturbance["random_phase"], env.noise_std)
 
-        self._rngs: list[np.random.Generator | None] = [None] * n
         self._x = np.zeros((n, m))
         self._k = np.zeros(n, dtype=np.int64)
         self._q = np.zeros(n)
         self._qstate = self.quantizer.init_batch(n)
         self._switches = np.zeros(n, dtype=np.int64)
         self._phase = np.zeros(n)
-        self._integrators = [env._integrator] * n if self._randomized else None
-        # Per-row constants of the true plant (env._set_episode_plant): M, L for the
-        # constraint monitor, u per unit action and the q observation factor.
-        self._row_M, self._row_L = np.full(n, env._M), np.full(n, env._L)
-        self._row_upa = np.full(n, env._u_per_a)
-        self._row_qf = np.full(n, env._q_factor) if env._fraction else None
-        self._a_max = env._a_max
+        # Parameter randomisation: each row's plant (factors of RANDOMIZED_PARAMS per row).
+        self._nominal_params = env.plant.params if self._randomized else None
+        self._factors = np.ones((n, 10)) if self._randomized else None
+        self._plants = (PerRowIntegrator(n, config.dt, config.substeps, config.integrator)
+                        if self._randomized else None)
+        # Per-row constants of the true plant (episode_constants): M, L for the constraint
+        # monitor, u per unit action and the q observation factor.
+        self._fraction = config.action_units == "supply_fraction"
+        params = env.plant.params if isinstance(env.plant, ElectromechanicalPlant) else None
+        consts = episode_constants(params, config.v0_max, env.u_max, self._fraction)
+        self._row_M, self._row_L, self._row_upa, row_qf = (np.full(n, c) for c in consts)
+        self._row_qf = row_qf if self._fraction else None
+        self._a_max = env.action_bound
         self._constraint_mode = env.constraint_mode
         self._info_dtypes = dict(_INFO_DTYPES)
         if env.constraint_mode != "off":
@@ -218,16 +228,18 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
 
     def _steps(self) -> np.ndarray:
         """Steps since each sub-environment's reset (N,)."""
-        if self._envs is None:
-            return self._k
-        return np.array([e._k for e in self._envs], dtype=np.int64)
+        return self._k  # both backends count (the loop backend for its single envs)
 
     @property
     def sub_np_random(self) -> list[np.random.Generator | None]:
-        """The sub-environments' generators (the single envs' ``np_random``)."""
+        """The sub-environments' generators (the single envs' ``np_random``).
+
+        With measurement noise (arrays backend) a generator may be ahead of the single env's
+        by noise drawn in advance (:mod:`predef_env.randomization`).
+        """
         if self._envs is not None:
-            return [e._np_random for e in self._envs]
-        return list(self._rngs)
+            return [e.np_random for e in self._envs]
+        return list(self._random.generators)
 
     # --- reset ---------------------------------------------------------------------------
     def reset(self, *, seed: int | Sequence[int | None] | None = None,
@@ -275,10 +287,12 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
 
     def _x0_rows(self, x0: Any, idx: np.ndarray) -> list[Any]:
         arr = np.asarray(x0, dtype=float)
+        if arr.shape not in ((self.order,), (self.num_envs, self.order)):
+            raise ConfigError(f"options['x0'] must have shape ({self.order},) or "
+                              f"({self.num_envs}, {self.order}), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigError(f"options['x0'] must be finite, got {arr.tolist()}")
         if arr.ndim == 2:
-            if arr.shape != (self.num_envs, self.order):
-                raise ConfigError(f"options['x0'] must have shape ({self.order},) or "
-                                  f"({self.num_envs}, {self.order}), got {arr.shape}")
             return [arr[i] for i in idx]
         return [arr] * len(idx)
 
@@ -289,29 +303,35 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             out = [self._envs[i].reset(seed=None if seeds is None else seeds[i],
                                        options=None if x0_rows is None else {"x0": x0_rows[j]})
                    for j, i in enumerate(idx.tolist())]
+            self._k[idx] = 0
             return (np.stack([o for o, _ in out]),
                     _stack_infos([inf for _, inf in out], self._info_dtypes))
-        env, m = self._env, self.order
-        x0 = np.empty((len(idx), m))
-        for j, i in enumerate(idx.tolist()):
-            s = None if seeds is None else seeds[i]
-            if s is not None or self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random(s)
-            opts = {} if x0_rows is None else {"x0": x0_rows[j]}
-            x0[j] = env._draw_episode(self._rngs[i], opts)
-            if self._randomized:
-                self._integrators[i] = env._integrator
-                self._row_M[i], self._row_L[i], self._row_upa[i] = env._M, env._L, env._u_per_a
-                if self._row_qf is not None:
-                    self._row_qf[i] = env._q_factor
-            if self._ref_kind == "random":
-                cur = env.reference._current
-                self._ref_a[i], self._ref_w[i], self._ref_ph[i] = (cur.amplitudes, cur.omegas,
-                                                                   cur.phases)
-            elif self._ref_kind == "copies":
-                self._refs[i] = copy.deepcopy(env.reference)
-            if self._random_phase:
-                self._phase[i] = env._dist_phase
+        env = self._env
+        self._random.seed(idx, seeds)
+        limit = self.n_steps if self.max_episode_steps is None else min(self.n_steps,
+                                                                        self.max_episode_steps)
+        draw_x0 = x0_rows is None and env.x0_fixed is None
+        draws = self._random.draw_episodes(idx, draw_x0, 1 + limit,
+                                           self._refs if self._ref_kind == "copies" else None)
+        if draws.x0 is not None:
+            x0 = draws.x0
+        elif x0_rows is not None:
+            x0 = np.array(x0_rows, dtype=float).reshape(len(idx), self.order)
+        else:
+            x0 = np.tile(env.x0_fixed, (len(idx), 1))
+        if draws.factors is not None:
+            params = self._nominal_params.scaled(draws.factors)
+            self._factors[idx] = draws.factors
+            self._plants.set_plants(idx, params)
+            M, L, upa, qf = episode_constants(params, self.config.v0_max, self.u_max,
+                                              self._fraction)
+            self._row_M[idx], self._row_L[idx], self._row_upa[idx] = M, L, upa
+            if self._row_qf is not None:
+                self._row_qf[idx] = qf
+        if draws.amplitudes is not None:
+            self._ref_rows.set_rows(idx, draws.amplitudes, draws.omegas, draws.phases)
+        if draws.phase is not None:
+            self._phase[idx] = draws.phase
         self._x[idx] = x0
         self._k[idx] = 0
         self._q[idx] = 0.0
@@ -401,11 +421,12 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             if self._row_qf is not None:  # action_units "supply_fraction": a -> u (rad/s^3)
                 u = u * self._row_upa
             q = self.quantizer.batch(u, self._qstate)
+            levels = self.quantizer.has_levels  # no quantizer: no levels, no switches
             if self._queue is None:
-                self._switches += q != self._q
+                self._switches += (q != self._q) & levels
             else:  # dead time: the plant gets the oldest queued Q(u)
                 queue = self._queue
-                self._switches += q != queue[:, -1]
+                self._switches += (q != queue[:, -1]) & levels
                 applied = queue[:, 0].copy()
                 queue[:, :-1] = queue[:, 1:]
                 queue[:, -1] = q
@@ -453,22 +474,19 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         for i, env in enumerate(self._envs):
             if not pending[i]:
                 obs[i], reward[i], terminated[i], truncated[i], infos[i] = env.step(u[i:i + 1])
+        self._k += 1  # pending rows are reset (k = 0) after this step
         return obs, reward, terminated, truncated, _stack_infos(infos, self._info_dtypes)
 
     def _advance(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
         """States after one period with Q(u) and the load disturbance held (the shared kernel)."""
-        env = self._env
+        dist = self._disturbance
         d = None
-        if env._disturbed:
-            d = load_disturbance(self._k, self.dt, env._dist_bias, env._dist_amp, env._dist_omega,
+        if dist["on"]:
+            d = load_disturbance(self._k, self.dt, dist["bias"], dist["amplitude"], dist["omega"],
                                  self._phase, np.sin)
-        if not self._randomized:
-            return self._nominal_integrator.advance(x, q, d)
-        # One plant per sub-environment: each one's scalar path (as the single env).
-        xs, qs = x.tolist(), q.tolist()
-        ds = [0.0] * len(qs) if d is None else d.tolist()
-        return np.array([integ.advance_one(xi, qi, di) if d is not None else integ.advance_one(xi, qi)
-                         for integ, xi, qi, di in zip(self._integrators, xs, qs, ds)])
+        if self._plants is not None:  # one plant per row
+            return self._plants.advance(x, q, d)
+        return self._nominal_integrator.advance(x, q, d)
 
     def _yr(self, k: np.ndarray, idx: np.ndarray | None) -> np.ndarray:
         """y_r..y_r^(m) (m+1, len(k)) at t = k dt for sub-environments idx (None: all)."""
@@ -478,10 +496,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
                 col = self.reference.derivatives_list(int(k[0]) * dt, m)
                 return np.repeat(np.array(col)[:, None], k.size, axis=1)
             return self.reference.derivatives(k * dt, m)
-        rows = slice(None) if idx is None else idx
         if self._ref_kind == "random":
-            a, w, ph = self._ref_a[rows].T, self._ref_w[rows].T, self._ref_ph[rows].T
-            return _sines(k * dt, a, w, ph, 0.0, m)
+            return self._ref_rows.derivatives(k * dt, idx)
         refs = self._refs if idx is None else [self._refs[i] for i in idx.tolist()]
         out = np.empty((m + 1, k.size))
         for j, (ref, kj) in enumerate(zip(refs, k.tolist())):
@@ -497,23 +513,20 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         about to be reset, draw nothing).
         """
         if self._noise_cols.size:
-            x = x.copy()
-            rows = range(x.shape[0]) if idx is None else idx.tolist()
-            cols, std = self._noise_cols, self._noise_std[self._noise_cols]
-            for j, i in enumerate(rows):
-                if skip is None or not skip[i]:
-                    x[j, cols] += std * self._rngs[i].normal(size=cols.size)
+            x = x + self._random.noise(idx, skip)
         entries = observation_entries(x.T, yr, k * self.dt / self.T, q)
         out = np.empty((x.shape[0], len(entries)), dtype=np.float32)
         scale = self._inv_scale
         for j, col in enumerate(entries):  # column writes: faster than np.stack + astype
             out[:, j] = col if scale is None else col * scale[j]
-        # Diverged (or noisy) rows: keep the observation finite and inside the space.
+        # Diverged (or noisy) rows: keep the observation finite and inside the space. Only
+        # diverged rows can hold NaN; noise can push any row past a bound.
+        high = self._obs_high
         if self._noise_cols.size:
-            out = np.clip(np.nan_to_num(out, nan=0.0), -self._obs_high, self._obs_high)
-        elif diverged is not None and diverged.any():
+            np.clip(out, -high, high, out=out)
+        if diverged is not None and diverged.any():
             r = np.flatnonzero(diverged)
-            out[r] = np.clip(np.nan_to_num(out[r], nan=0.0), -self._obs_high, self._obs_high)
+            out[r] = np.clip(np.nan_to_num(out[r], nan=0.0), -high, high)
         return out
 
     # --- rendering ------------------------------------------------------------------------
@@ -533,7 +546,10 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         """Sub-environment i's plant in this episode."""
         if self._envs is not None:
             return self._envs[i].plant
-        return (self._integrators[i] if self._randomized else self._nominal_integrator).plant
+        if self._randomized:
+            return ElectromechanicalPlant(self._nominal_params.scaled(self._factors[i]),
+                                          preset=self._env.plant.preset)
+        return self._nominal_integrator.plant
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """Frames of sub-environments 0..render_envs-1 (see :mod:`predef_env.rendering`).
@@ -611,152 +627,3 @@ def _scatter(info: dict[str, np.ndarray], idx: np.ndarray, n: int) -> dict[str, 
         full[idx] = value
         out[key] = full
     return out
-
-
-def _adapter_class() -> type:
-    """Define :class:`SB3VecEnvAdapter` on first use (SB3 imports torch: keep it off import)."""
-    from stable_baselines3.common.vec_env.base_vec_env import (
-        VecEnv,
-        VecEnvIndices,
-        VecEnvStepReturn,
-    )
-
-    class SB3VecEnvAdapter(VecEnv):
-        """A Gymnasium vector env as a Stable-Baselines3 ``VecEnv``.
-
-        SB3 semantics: an ended sub-environment is reset in the same step; its last observation
-        is ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` is
-        ``truncated and not terminated`` (set for every sub-environment, as DummyVecEnv).
-        ``infos[i]`` holds the sub-environment's step info (the final one when it ended);
-        reset infos go to ``reset_infos``.
-
-        Args:
-            vector_env: a Gymnasium vector env in ``SAME_STEP`` or ``DISABLED`` autoreset mode;
-                a :class:`QuantizedElectromechVectorEnv` in ``NEXT_STEP`` mode is switched to
-                ``SAME_STEP`` (the adapter owns it).
-            info_keys: info keys copied into each ``infos[i]`` (None: all of them; ``()`` is the
-                fastest at large N).
-        """
-
-        def __init__(self, vector_env: gym.vector.VectorEnv, info_keys: Sequence[str] | None = None):
-            self.venv = vector_env
-            base = vector_env.unwrapped
-            mode = vector_env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
-            if isinstance(base, QuantizedElectromechVectorEnv) and mode is AutoresetMode.NEXT_STEP:
-                base.autoreset_mode = AutoresetMode.SAME_STEP
-                mode = AutoresetMode.SAME_STEP
-            if mode not in (AutoresetMode.SAME_STEP, AutoresetMode.DISABLED):
-                raise ValueError("SB3VecEnvAdapter needs autoreset_mode SAME_STEP or DISABLED, "
-                                 f"got {mode}")
-            self._mode = mode
-            self.info_keys = None if info_keys is None else tuple(info_keys)
-            self._actions: np.ndarray | None = None
-            super().__init__(vector_env.num_envs, vector_env.single_observation_space,
-                             vector_env.single_action_space)
-
-        def _info_list(self, info: dict[str, Any], source: dict[str, Any] | None = None,
-                       rows: np.ndarray | None = None) -> list[dict[str, Any]]:
-            keys = [k for k in info if not k.startswith("_") and k not in ("final_obs", "final_info")]
-            if self.info_keys is not None:
-                keys = [k for k in keys if k in self.info_keys]
-            if not keys:
-                return [{} for _ in range(self.num_envs)]
-            cols = [np.asarray(info[k]).tolist() for k in keys]
-            out = [dict(zip(keys, vals)) for vals in zip(*cols)]
-            if source is not None and rows is not None:  # final infos of ended rows
-                for key in keys:
-                    if key in source:
-                        for i in rows.tolist():
-                            out[i][key] = np.asarray(source[key])[i].item()
-            return out
-
-        def reset(self) -> np.ndarray:
-            seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
-            opts = self._options
-            if all(not o for o in opts):
-                options = None
-            elif all(o == opts[0] for o in opts):
-                options = dict(opts[0])
-            else:
-                raise NotImplementedError("per-environment reset options must be equal for all "
-                                          "sub-environments")
-            obs, info = self.venv.reset(seed=seeds, options=options)
-            self.reset_infos = self._info_list(info)
-            self._reset_seeds()
-            self._reset_options()
-            return obs
-
-        def step_async(self, actions: np.ndarray) -> None:
-            self._actions = actions
-
-        def step_wait(self) -> VecEnvStepReturn:
-            obs, reward, terminated, truncated, info = self.venv.step(self._actions)
-            done = terminated | truncated
-            rows = np.flatnonzero(done)
-            if self._mode is AutoresetMode.SAME_STEP:
-                if rows.size:
-                    infos = self._info_list(info, info["final_info"], rows)
-                    reset_info = self._info_list(info)
-                    for i in rows.tolist():
-                        infos[i]["terminal_observation"] = info["final_obs"][i]
-                        self.reset_infos[i] = reset_info[i]
-                else:
-                    infos = self._info_list(info)
-            else:  # DISABLED: reset the ended rows here
-                infos = self._info_list(info)
-                if rows.size:
-                    final = obs.copy()
-                    obs, rinfo = self.venv.reset(options={"reset_mask": done})
-                    reset_info = self._info_list(rinfo)
-                    for i in rows.tolist():
-                        infos[i]["terminal_observation"] = final[i]
-                        self.reset_infos[i] = reset_info[i]
-            tl = (truncated & ~terminated).tolist()
-            for i, flag in enumerate(tl):
-                infos[i]["TimeLimit.truncated"] = flag
-            return obs, np.asarray(reward, dtype=np.float32), done, infos
-
-        def close(self) -> None:
-            self.venv.close()
-
-        def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-            """The vector env's attribute, once per index (sub-environments share one object)."""
-            value = getattr(self.venv, attr_name)
-            return [value for _ in self._get_indices(indices)]
-
-        def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-            """Set an attribute of the vector env (for all sub-environments at once)."""
-            setattr(self.venv, attr_name, value)
-
-        def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
-                       **method_kwargs: Any) -> list[Any]:
-            """Call a method of the vector env once; its result is repeated per index."""
-            result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
-            return [result for _ in self._get_indices(indices)]
-
-        def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-                           ) -> list[bool]:
-            return [False for _ in self._get_indices(indices)]
-
-        def get_images(self) -> Sequence[np.ndarray | None]:
-            """The vector env's frames (its ``render()``; SB3's ``render`` tiles them)."""
-            if self.render_mode != "rgb_array":
-                warnings.warn(f"The render mode is {self.render_mode}, but get_images needs "
-                              "'rgb_array' (pass render_mode='rgb_array' to the vector env)")
-                return [None for _ in range(self.num_envs)]
-            return list(self.venv.render())
-
-    return SB3VecEnvAdapter
-
-
-_ADAPTER: type | None = None
-
-
-def __getattr__(name: str) -> Any:
-    # PEP 562: ``from predef_env.vector import SB3VecEnvAdapter`` builds the class once.
-    global _ADAPTER
-    if name == "SB3VecEnvAdapter":
-        if _ADAPTER is None:
-            _ADAPTER = _adapter_class()
-        return _ADAPTER
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,7 +19,7 @@ SEEDS = [11, 3, 2024, 7, 0]
 BACKENDS = ["arrays", "loop"]
 
 # Short episodes so that truncation, divergence and autoreset all happen within the test.
-BASE = dict(t_final=0.3, u_max=1e7, divergence_bound=[3.0, 300.0, 1e5])
+BASE = dict(t_final=0.3, predefined_time=0.2, u_max=1e7, divergence_bound=[3.0, 300.0, 1e5])
 CONFIGS = {
     "default": {},
     "features": dict(plant="dawson1994", reference="random", param_randomization=0.2,
@@ -182,7 +182,7 @@ def test_int_seed_x0_options_and_reset_mask(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_disabled_mode_requires_reset_mask(backend):
-    vec = QuantizedElectromechVectorEnv(2, t_final=0.02, autoreset_mode="disabled", backend=backend)
+    vec = QuantizedElectromechVectorEnv(2, t_final=0.02, predefined_time=0.02, autoreset_mode="disabled", backend=backend)
     vec.reset(seed=0)
     vec.step(np.zeros((2, 1)))
     _, _, _, trunc, _ = vec.step(np.zeros((2, 1)))
@@ -241,9 +241,9 @@ def test_make_vec_returns_vector_env_with_time_limit():
     assert obs.shape == (8, 10) and obs.dtype == np.float32
     assert envs.observation_space.contains(obs)
     # max_episode_steps truncates as gymnasium.make's TimeLimit does.
-    single = gym.make(ENV_ID, t_final=1.0, max_episode_steps=7)
+    single = gym.make(ENV_ID, t_final=1.0, predefined_time=1.0, max_episode_steps=7)
     vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
-                       t_final=1.0, max_episode_steps=7)
+                       t_final=1.0, predefined_time=1.0, max_episode_steps=7)
     single.reset(seed=0)
     vec.reset(seed=0)
     for _ in range(7):
@@ -253,9 +253,9 @@ def test_make_vec_returns_vector_env_with_time_limit():
 
 
 def test_sb3_adapter_terminal_observation_semantics():
-    from predef_env.vector import SB3VecEnvAdapter
+    from predef_env import SB3VecEnvAdapter
 
-    kw = dict(t_final=0.05)
+    kw = dict(t_final=0.05, predefined_time=0.05)
     venv = SB3VecEnvAdapter(QuantizedElectromechVectorEnv(3, **kw))
     single = QuantizedElectromechEnv(**kw)
     venv.seed(4)
@@ -283,7 +283,7 @@ def test_sb3_adapter_matches_dummy_vec_env(source):
     """Against SB3's DummyVecEnv over single envs: obs, rewards, dones, infos, reset_infos."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from predef_env.vector import SB3VecEnvAdapter
+    from predef_env import SB3VecEnvAdapter
 
     kw = dict(BASE, reference="random")
     n = 3
@@ -318,9 +318,10 @@ def test_sb3_adapter_ppo_smoke_with_vecnormalize():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from predef_env.vector import SB3VecEnvAdapter
+    from predef_env import SB3VecEnvAdapter
 
-    venv = gym.make_vec(ENV_ID, num_envs=4, vectorization_mode="vector_entry_point", t_final=0.5)
+    venv = gym.make_vec(ENV_ID, num_envs=4, vectorization_mode="vector_entry_point", t_final=0.5,
+                        predefined_time=0.5)
     env = VecNormalize(SB3VecEnvAdapter(venv, info_keys=("e",)))
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, device="cpu", seed=0)
     model.learn(256)
