@@ -1,17 +1,31 @@
-"""Where the project's folders are, found one way: from the ``agents`` package upwards.
+"""Where the project's folders are, and config files found by path or by name from anywhere.
+
+The shipped configs (the checkout's ``configs/``) are package data: ``setup.py`` installs
+them as the package ``agents.configs``, so :data:`CONFIG_DIR` comes from
+``importlib.resources`` and is the same folder in an editable install and a wheel.
+:func:`resolve_config` turns what a user wrote (``tuned``, ``configs/controller/tuned.yaml``,
+``../my.yaml``) into a file, from any working directory: a relative path is looked up
+against the file that names it (``base_dir``), then the current directory, then the shipped
+configs; a bare name is a shipped config of that kind (``tuned`` ->
+``configs/controller/tuned.yaml`` for a controller, ``configs/tuned.yaml`` for a run config).
+:func:`portable_path` is how saved files record a config: ``configs/...`` for a shipped one,
+relative to the project for other files inside it, never an absolute machine path there.
 
 ``PROJECT_ROOT`` is the nearest folder above the ``agents`` package that holds both
-``pyproject.toml`` and ``configs/`` (the checkout of an editable install); without one (a
-non-editable install) it is the current directory. Every default path to a config file
-(``configs/train/ALGO.yaml``, ``configs/dawson1994.yaml``) is built from it, so no module
-depends on how deep it sits in the package.
+``pyproject.toml`` and ``configs/`` (an editable checkout); without one (a wheel) it is the
+current directory.
 """
 
 from __future__ import annotations
 
+import importlib.resources
+import os
 from pathlib import Path
 
-__all__ = ["PROJECT_ROOT", "CONFIG_DIR"]
+from predef_env.config import ConfigError
+
+__all__ = ["PROJECT_ROOT", "CONFIG_DIR", "CONFIG_KINDS", "resolve_config", "portable_path",
+           "shipped_configs"]
 
 
 def _project_root() -> Path:
@@ -23,4 +37,67 @@ def _project_root() -> Path:
 
 
 PROJECT_ROOT = _project_root()
-CONFIG_DIR = PROJECT_ROOT / "configs"
+CONFIG_DIR = Path(str(importlib.resources.files("agents.configs")))
+
+# kind of config -> its sub-folder of CONFIG_DIR (where a bare name is looked up)
+CONFIG_KINDS: dict[str, str] = {"run": "", "controller": "controller", "train": "train",
+                                "task": "tasks"}
+_SUFFIXES = (".yaml", ".yml")
+
+
+def shipped_configs(kind: str = "run") -> list[str]:
+    """Names of the shipped configs of ``kind`` (file stems in its folder)."""
+    folder = CONFIG_DIR / CONFIG_KINDS[kind]
+    return sorted(p.stem for p in folder.iterdir() if p.suffix in _SUFFIXES)
+
+
+def resolve_config(spec: str | os.PathLike, kind: str = "run",
+                   base_dir: str | os.PathLike | None = None, what: str = "config") -> Path:
+    """The config file ``spec`` names (see the module docstring); ConfigError if none.
+
+    Args:
+        spec: a path (absolute, or relative to ``base_dir`` / the current directory /
+            the project, ``configs/...`` included) or a shipped config's name.
+        kind: ``run``, ``controller``, ``train`` or ``task`` (:data:`CONFIG_KINDS`).
+        base_dir: the folder of the file that names ``spec`` (None: only the current directory).
+        what: how error messages name the input (e.g. ``--config``).
+    """
+    if kind not in CONFIG_KINDS:
+        raise ConfigError(f"config kind must be one of {sorted(CONFIG_KINDS)}, got {kind!r}")
+    text = os.fspath(spec)
+    if not text.strip():
+        raise ConfigError(f"{what} must name a config file or a shipped config, got ''")
+    path = Path(text).expanduser()
+    candidates: list[Path] = []
+    if path.is_absolute():
+        candidates.append(path)
+    else:
+        if base_dir is not None:
+            candidates.append(Path(base_dir) / path)
+        candidates += [Path.cwd() / path, PROJECT_ROOT / path]
+        if path.parts and path.parts[0] == "configs":  # configs/... from any directory
+            candidates.append(CONFIG_DIR.joinpath(*path.parts[1:]))
+        if len(path.parts) == 1 and path.suffix not in _SUFFIXES:  # a shipped config's name
+            folder = CONFIG_DIR / CONFIG_KINDS[kind]
+            candidates += [folder / f"{path.name}{s}" for s in _SUFFIXES]
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    for c in candidates:
+        if c.is_dir():
+            raise ConfigError(f"{what} {text!r} is a directory, not a YAML file")
+    raise ConfigError(f"{what} {text!r} not found (a YAML path, or a shipped {kind} config: "
+                      f"{shipped_configs(kind)})")
+
+
+def portable_path(path: str | os.PathLike) -> str:
+    """How saved files record ``path``: ``configs/...`` for a shipped config, relative to the
+    project for a file inside it, else as given (a file outside the project)."""
+    p = Path(path)
+    resolved = p.resolve() if p.is_absolute() or p.exists() else p
+    for root, prefix in ((CONFIG_DIR.resolve(), Path("configs")), (PROJECT_ROOT.resolve(), Path())):
+        try:
+            return (prefix / resolved.relative_to(root)).as_posix()
+        except ValueError:
+            continue
+    return os.fspath(path)

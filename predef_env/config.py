@@ -3,6 +3,9 @@
 Every config object in the project is a dataclass. :func:`from_dict` builds one from a
 mapping and rejects unknown keys with an error that names the key and the allowed ones;
 nested dataclass fields are built recursively. :func:`load_yaml` reads a YAML mapping.
+
+Types are strict: :func:`check_bool` takes only real booleans (YAML ``true``/``false``), and
+the number checks refuse booleans (``dt=True`` is an error, not 1.0 s).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import yaml
 
 T = TypeVar("T")
@@ -54,8 +58,35 @@ def check_choice(name: str, value: Any, choices: typing.Iterable[Any]) -> Any:
     return value
 
 
+def check_bool(name: str, value: Any) -> bool:
+    """Return ``value`` if it is a real boolean (Python or numpy bool, YAML true/false).
+
+    Strings ("false"), numbers (0, 1) and None are a :class:`ConfigError`: ``bool("false")``
+    is True, so a coercion would silently invert the setting.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ConfigError(f"{name} must be true or false (a boolean), got {value!r}")
+
+
+def check_int(name: str, value: Any, minimum: int | None = None) -> int:
+    """Return ``value`` as int if it is an integer (not a bool) >= ``minimum``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, (float, np.floating)) and float(value).is_integer():
+            value = int(value)
+        else:
+            raise ConfigError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
 def _as_float(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    """``value`` as a finite float; a boolean is not a number here (``dt=True`` is an error)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{name} must be a number, got the boolean {value!r}")
+    if not isinstance(value, (int, float)):
         try:
             value = float(value)  # numpy scalars, numeric strings from YAML like "1e-3"
         except (TypeError, ValueError):
@@ -152,16 +183,32 @@ def to_dict(obj: Any) -> Any:
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML file that must hold a mapping."""
+    """Read a YAML file that must hold a non-empty mapping.
+
+    A missing file, an empty file, malformed YAML (the message names the file, line and
+    column) and a top level that is not a mapping are each a :class:`ConfigError`.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"config file {path} is a directory, not a YAML file")
     if not path.is_file():
         raise ConfigError(f"config file not found: {path}")
-    with path.open() as fh:
-        data = yaml.safe_load(fh)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config file {path} cannot be read ({exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f", line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"malformed YAML in {path}{where}: {problem}") from None
     if data is None:
-        return {}
+        raise ConfigError(f"empty config: {path} holds no settings (expected a YAML mapping)")
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{path} must hold a YAML mapping at the top level")
+        raise ConfigError(f"{path} must hold a YAML mapping at the top level, "
+                          f"got {type(data).__name__}")
     return dict(data)
 
 

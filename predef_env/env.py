@@ -24,12 +24,17 @@ Reward                 ``-w_e min(e^2, e_clip^2) - w_u min((u/u_s)^2, 1e2)
                        at the end of the step.
 Starting state         ``options={"x0": [...]}`` or config ``x0``; else
                        x_i(0) ~ U(-x0_range_i, x0_range_i), default x0_range = (1, 1, 1),
+                       inside the observation bounds (|x0_i| <= divergence_bound_i, else a
+                       ConfigError; ``options`` must be a mapping),
                        drawn from ``self.np_random``. The quantizer is reset (Q = 0,
                        u_{-1} = 0) and random references/parameters are redrawn.
 Episode end            truncated when t reaches ``t_final`` (default 40 s; the registered
                        id also sets ``max_episode_steps`` = 4000 for dt = 0.01);
                        terminated with ``info["diverged"] = True`` when a state is
                        non-finite or |x_i| > divergence_bound_i (default (100, 1e4, 1e8)).
+                       A ``step`` after the episode ended (terminated or truncated) raises
+                       ``gymnasium.error.ResetNeeded`` until ``reset``; the vector env
+                       resets ended rows itself (autoreset) and is not affected.
 =====================  ===================================================================
 
 Observation entries (raw units; default scale used by ``normalize_obs``):
@@ -67,6 +72,7 @@ from gymnasium import spaces
 from predef_env.config import (
     ConfigError,
     _as_float,
+    check_bool,
     check_choice,
     check_nonnegative,
     check_positive,
@@ -84,7 +90,7 @@ from predef_env.plant import (
 from predef_env.quantizer import Quantizer, make_quantizer
 from predef_env.reference import Reference, make_reference
 
-__all__ = ["QuantizedElectromechEnv", "EnvConfig", "RewardConfig", "task_reward",
+__all__ = ["QuantizedElectromechEnv", "EnvConfig", "RewardConfig", "task_reward", "check_horizon",
            "observation_entries", "step_info", "load_disturbance", "episode_constants"]
 
 RENDER_MODES = ("human", "rgb_array")  # frames drawn by predef_env.rendering
@@ -145,6 +151,7 @@ class EnvConfig:
         self.predefined_time = check_positive("predefined_time", self.predefined_time)
         if self.t_final < self.dt:
             raise ConfigError(f"t_final must be >= dt, got t_final={self.t_final}, dt={self.dt}")
+        self.normalize_obs = check_bool("normalize_obs", self.normalize_obs)
         check_choice("integrator", self.integrator, ("etdrk4", "rk4"))
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
             raise ConfigError(f"substeps must be None or an integer >= 1, got {self.substeps!r}")
@@ -180,6 +187,20 @@ class EnvConfig:
                 or self.dead_time_steps < 0):
             raise ConfigError("dead_time_steps must be an integer >= 0 (control periods), got "
                               f"{self.dead_time_steps!r}")
+
+
+def check_horizon(config: EnvConfig, where: str = "") -> None:
+    """Refuse a T_j (``predefined_time``) beyond the episode (``t_final``).
+
+    Applied where both are the user's settings: a run config as written, and an env given
+    ``predefined_time`` but the default horizon. A horizon shortened for one run
+    (``predef simulate --t-final 1``, ``t_final=...`` with the config's T_j) is a truncated run
+    and allowed; its after-T_j metrics are then empty.
+    """
+    if config.predefined_time > config.t_final:
+        raise ConfigError(f"{where}predefined_time must be <= t_final (T_j inside the episode), "
+                          f"got predefined_time={config.predefined_time:g} s, "
+                          f"t_final={config.t_final:g} s")
 
 
 def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float):
@@ -248,7 +269,39 @@ def _per_state(name: str, value: Any, m: int, check=check_nonnegative) -> list[f
 
 
 class QuantizedElectromechEnv(gym.Env):
-    """Gymnasium environment; keyword arguments are the fields of :class:`EnvConfig`."""
+    """Gymnasium environment; keyword arguments are the fields of :class:`EnvConfig`.
+
+    Registered ids (``import predef_env``), all this class with different settings
+    (:mod:`predef_env.tasks` for the RL ids; ``gym.make(id, **fields)`` overrides any field):
+
+    ==============  ==================================  ===================================
+    id              action / observation                reward per step, episode end
+    ==============  ==================================  ===================================
+    ``predef_env/   ``Box(-1e6, 1e6, (1,))``: u in      ``-min(e^2, 100) - 1e-3
+    QuantizedElec   rad/s^3 (paper plant, paper units);  min((u/1e3)^2, 100) + 0.1 1[t >= T_j,
+    tromech-v0``    obs raw, ``Box`` from the           |e| <= 0.05]``; terminated on
+    (reproduction)  divergence bounds (100, 1e4, 1e8)   divergence (-200); constraint_mode
+                                                        "off"; 40 s
+    ``predef_env/   ``Box(-1, 1, (1,))``: armature      ``-min(e^2, 1) - 0.01 (v0/24 V)^2
+    QuantizedElec   voltage / 24 V (dawson1994 plant);  + 0.1 1[t >= T_j, |e| <= 0.05]`` in
+    tromechRL-v0``  obs (10,) scaled to O(1), ``Box``   [-1.01, 0.1]; constraint_mode
+                    +-(4, 2, 4, 1, 1, 1, 1, 13.6, 3,    "terminate": -0.1 max degree, -110
+                    2) (x, y_r.., e, t/T_j, Q(u))       and terminated beyond 4.8 A or
+                                                        26.7 rad/s; divergence -111; 40 s
+    ``predef_env/   as RL-v0                            as RL-v0, with +-30 % parameters,
+    QuantizedElec                                       noise, load disturbance with random
+    tromechRL-                                          phase, switched references
+    Robust-v0``
+    ==============  ==================================  ===================================
+
+    ``constraint_mode`` ("off", "penalize", "terminate") and the limits (``constraints``) are
+    described in :mod:`predef_env.constraints`; with a mode other than "off", ``info`` holds
+    ``constraint_current``, ``constraint_voltage``, ``constraint_speed`` (violation degrees in
+    [0, 1], > 0 violated) and ``constraint_violated``. ``dead_time_steps`` = k delays Q(u) by k
+    control periods (the plant gets the input quantized k periods earlier; zeros at first;
+    the queue is not observed). ``action_units="supply_fraction"`` (needs ``v0_max``) makes
+    the action v0 / v0_max, u = a v0_max / (M L) of the true plant.
+    """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}  # 1/dt at the default dt
 
@@ -257,7 +310,10 @@ class QuantizedElectromechEnv(gym.Env):
             if kwargs:
                 config = dataclasses.replace(config, **kwargs)
         else:
-            config = from_dict(EnvConfig, {**dict(config or {}), **kwargs}, "QuantizedElectromechEnv")
+            given = {**dict(config or {}), **kwargs}
+            config = from_dict(EnvConfig, given, "QuantizedElectromechEnv")
+            if "predefined_time" in given and "t_final" not in given:
+                check_horizon(config)  # T_j beyond the default horizon
         self.config = cfg = config
         self.render_mode = cfg.render_mode
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / cfg.dt))}
@@ -291,17 +347,22 @@ class QuantizedElectromechEnv(gym.Env):
         self.dead_time_steps = cfg.dead_time_steps
         self._set_episode_plant(self.plant)
 
-        self.x0_range = _per_state("x0_range", cfg.x0_range, m)
-        self.x0_fixed = None if cfg.x0 is None else self._check_x0(cfg.x0, "x0")
         self.divergence_bound = _per_state("divergence_bound", cfg.divergence_bound, m,
                                            check_positive)
+        self.x0_range = _per_state("x0_range", cfg.x0_range, m)
+        for i, (r, b) in enumerate(zip(self.x0_range, self.divergence_bound)):
+            if r > b:  # starts would lie outside the observation space (and diverge at once)
+                raise ConfigError(f"x0_range[{i}] must be <= divergence_bound[{i}] = {b:g} (the "
+                                  f"observation bound of x{i + 1}), got {r!r}")
+        self.x0_fixed = None if cfg.x0 is None else self._check_x0(cfg.x0, "x0")
         self.noise_std = _per_state("measurement_noise", cfg.measurement_noise, m)
         self._noisy = any(self.noise_std)
         dist = dict(cfg.load_disturbance or {})
         self._dist_bias = _as_float("load_disturbance.bias", dist.get("bias", 0.0))
         self._dist_amp = _as_float("load_disturbance.amplitude", dist.get("amplitude", 0.0))
         self._dist_omega = check_nonnegative("load_disturbance.omega", dist.get("omega", 1.0))
-        self._dist_random_phase = bool(dist.get("random_phase", False))
+        self._dist_random_phase = check_bool("load_disturbance.random_phase",
+                                             dist.get("random_phase", False))
         self._dist_phase = 0.0
         self._disturbed = bool(self._dist_bias or self._dist_amp)
 
@@ -334,6 +395,7 @@ class QuantizedElectromechEnv(gym.Env):
         self._k = 0
         self._q = 0.0
         self._queue = [0.0] * self.dead_time_steps  # Q(u) not yet applied (oldest first)
+        self._episode_over = False  # set when an episode ends; step() then needs a reset()
         # Rendering only (never read by the dynamics): the last steps' (t, x1, e, u, q).
         self._trace = self._renderer = self._window = None
         if self.render_mode is not None:
@@ -372,6 +434,12 @@ class QuantizedElectromechEnv(gym.Env):
             raise ConfigError(f"{name} must have {self.order} entries, got shape {x0.shape}")
         if not np.all(np.isfinite(x0)):
             raise ConfigError(f"{name} must be finite, got {x0.tolist()}")
+        outside = np.abs(x0) > np.asarray(self.divergence_bound)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise ConfigError(f"{name}[{i}] = {x0[i]!r} lies outside the observation bounds "
+                              f"(|x{i + 1}| <= divergence_bound[{i}] = "
+                              f"{self.divergence_bound[i]:g})")
         return x0.tolist()
 
     @property
@@ -399,6 +467,9 @@ class QuantizedElectromechEnv(gym.Env):
     # --- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise ConfigError(f"reset options must be a mapping (e.g. {{'x0': [...]}}), got "
+                              f"{type(options).__name__} {options!r}")
         options = dict(options or {})
         unknown = sorted(set(options) - {"x0"})
         if unknown:
@@ -410,6 +481,7 @@ class QuantizedElectromechEnv(gym.Env):
         self._k = 0
         self._q = 0.0
         self._queue = [0.0] * self.dead_time_steps
+        self._episode_over = False
         yr = self.reference.derivatives_list(0.0, self.order)
         if self._trace is not None:
             self._trace.clear()
@@ -449,6 +521,9 @@ class QuantizedElectromechEnv(gym.Env):
         self._set_episode_plant(self.plant)
 
     def step(self, action):
+        if self._episode_over:
+            raise gym.error.ResetNeeded("step() after the episode ended (terminated or truncated): "
+                                        "call reset() first")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (1,):
             raise ValueError(f"action must have shape (1,), got {np.shape(action)}")
@@ -481,6 +556,7 @@ class QuantizedElectromechEnv(gym.Env):
                                                     self.constraint_mode, self.config.constraints)
             reward, terminated = float(reward), bool(terminated)
         truncated = self._k >= self.n_steps and not terminated
+        self._episode_over = bool(terminated or truncated)
         obs = self._observation(yr, terminated)
         if self._trace is not None:
             self._trace.append(t, x[0], e, u, q)

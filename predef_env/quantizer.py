@@ -109,6 +109,7 @@ class Quantizer:
 
     kappa: float = 0.0
     u_min: float = 0.0
+    has_levels: bool = True  # False: no levels, so no switches are counted
 
     def reset(self) -> None:
         self.switches = 0
@@ -135,15 +136,15 @@ class Quantizer:
 
 
 class IdentityQuantizer(Quantizer):
-    """No quantization: Q(u) = u."""
+    """No quantization: Q(u) = u. It has no levels, so ``switches`` stays 0."""
+
+    has_levels = False
 
     def __init__(self) -> None:
         self.reset()
 
     def __call__(self, u: float) -> float:
         u = float(u)
-        if u != self._q:
-            self.switches += 1
         self._q = u
         return u
 
