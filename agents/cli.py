@@ -73,6 +73,8 @@ SUBCOMMAND_MODULES = (
     "agents.experiments.tj_sweep",
     "agents.experiments.bound",
     "agents.learning.training",
+    "agents.learning.tune",
+    "agents.learning.sweep",
 )
 
 

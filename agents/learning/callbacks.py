@@ -4,6 +4,8 @@
   the critic learns on the base controller's data.
 * :class:`SaveVecNormalizeOnBest`: the VecNormalize statistics saved beside each new
   ``best_model.zip`` (a child of ``EvalCallback(callback_on_new_best=...)``).
+* :class:`ReportToTrial`: each evaluation's mean return reported to an Optuna trial, training
+  stopped when the trial is pruned (a child of ``EvalCallback(callback_after_eval=...)``).
 
 Both override only SB3's underscore hooks. This module imports SB3 at the top; the training
 code reaches it lazily (inside :func:`~agents.learning.training.train`), and
@@ -15,7 +17,7 @@ from __future__ import annotations
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-__all__ = ["ActorFreezeCallback", "SaveVecNormalizeOnBest"]
+__all__ = ["ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial"]
 
 
 class ActorFreezeCallback(BaseCallback):
@@ -68,4 +70,30 @@ class SaveVecNormalizeOnBest(BaseCallback):
         vn = self.model.get_vec_normalize_env()
         if vn is not None:
             vn.save(self.path)
+        return True
+
+
+class ReportToTrial(BaseCallback):
+    """Report each EvalCallback mean return to an Optuna trial; stop training when it is pruned.
+
+    Pass as ``EvalCallback(callback_after_eval=...)`` (``train(callback_after_eval=...)``):
+    ``self.parent`` is the EvalCallback. Report ``k`` (k = 0, 1, ...) is the k-th evaluation's
+    mean return; :attr:`pruned` tells the objective to raise ``optuna.TrialPruned``.
+    """
+
+    def __init__(self, trial, verbose: int = 0):
+        super().__init__(verbose)
+        self.trial = trial
+        self.n_reports = 0
+        self.last_value: float | None = None
+        self.pruned = False
+
+    def _on_step(self) -> bool:
+        value = float(self.parent.last_mean_reward)
+        self.trial.report(value, self.n_reports)
+        self.n_reports += 1
+        self.last_value = value
+        if self.trial.should_prune():
+            self.pruned = True
+            return False
         return True

@@ -1,0 +1,501 @@
+"""Experiment grids on an Optuna study: ``predef sweep``, run by any number of workers.
+
+``predef sweep --grid configs/sweeps/NAME.yaml [--storage URL] [--out DIR] [--status]``. The
+grid (:func:`load_grid`, unknown keys are errors) is a list of ``blocks``, each the product
+algorithm x task x residual base x budget x seed::
+
+    study: verdict                  # Optuna study name (default: the file's stem)
+    out: runs/sweeps/verdict        # run directories OUT/<group>/<agent>_s<seed>, results.csv
+    heartbeat: 60                   # s between a running point's liveness records
+    set: {eval.freq: 20000}         # dotted train-config overrides for every point
+    blocks:
+      - group: RL-v0                # default: the task's short name
+        algo: [ppo]
+        task: [predef_env/QuantizedElectromechRL-v0]   # a registered id or a run config YAML
+        base: [none, tuned, paper]  # none = from scratch; paper/tuned/a controller YAML = residual
+        timesteps: 2000000          # an int, a list, or {algo: int}
+        seed: [0, 1, 2, 3, 4]
+        config: null                # train YAML (default configs/train/ALGO.yaml), or {algo: path}
+        set: {}                     # dotted overrides; algo_set: {algo: {...}}; base_set: {base: {...}}
+        env: {}                     # env settings (training and evaluation)
+
+Agents are named ``algo``, ``algo_res`` (residual on the paper controller) or ``algo_res_<base>``.
+
+Engine: each grid point is one trial of the study, added once as a WAITING trial by the
+worker that creates the study (the study's ``predef`` user attr records the grid's hash: a
+study made for another grid is refused). A worker claims a point by moving a WAITING trial
+to RUNNING, a transition the storage makes atomically (as ``Study.ask`` does), so no two
+workers run the same point; this replaces GridSampler, which samples a running point again
+when workers race. While a point trains, a heartbeat is recorded (RDB storages: Optuna's
+``heartbeat_interval``; the journal file: a ``heartbeat`` system attr). A point whose worker
+stopped (Optuna's stale-trial check on RDB; on any storage a dead pid on this host or a
+heartbeat older than 3 intervals) is failed and re-queued by
+:class:`optuna.storages.RetryHeartbeatStaleTrialCallback`; so is a point whose training
+raised (including Ctrl-C), up to 3 retries. A re-run point resumes from its last checkpoint
+(``train(resume=True)``, :mod:`agents.learning.checkpoints`) when its run directory is on this
+machine.
+
+Written per finished point: its run directory (``train`` files + ``sweep_point.json``, with
+the equivalent ``predef train`` command) and its row (trial user attr ``row``; the objective
+value is the last EvalCallback mean return). Each worker rewrites ``OUT/results.csv`` from the
+study: one row per finished point, exactly once. ``--status`` prints done/running/left.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import hashlib
+import itertools
+import json
+import os
+import shlex
+import socket
+import threading
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.cli import command
+from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, open_storage, open_study
+from agents.learning.config import ALGOS, load_train_config
+from agents.learning.tune import TASK_RUN_CONFIGS, check_hyperparams
+from agents.paths import CONFIG_DIR, PROJECT_ROOT
+from predef_env.config import ConfigError, load_yaml, reject_unknown
+
+__all__ = ["BASES", "GridPoint", "load_grid", "sweep", "sweep_status"]
+
+# residual base name -> controller YAML ("none": from scratch)
+BASES: dict[str, Path | None] = {"none": None, "paper": CONFIG_DIR / "controller" / "paper.yaml",
+                                 "tuned": CONFIG_DIR / "controller" / "tuned.yaml"}
+_GRID_KEYS = ("study", "out", "heartbeat", "set", "env", "description", "blocks")
+_BLOCK_KEYS = ("group", "algo", "task", "base", "timesteps", "seed", "config", "set", "algo_set",
+               "base_set", "env")
+MAX_RETRY = 3
+POINT_PARAM = "point"
+
+
+@dataclasses.dataclass(frozen=True)
+class GridPoint:
+    """One run of a grid: where it goes and the :func:`~agents.learning.training.train` call."""
+
+    key: str  # run directory relative to the grid's out: "<group>/<agent>_s<seed>"
+    group: str
+    algo: str
+    base: str
+    task: str
+    run_config: str
+    timesteps: int
+    seed: int
+    config: str | None
+    controller: str | None
+    overrides: dict[str, Any]
+    env: dict[str, Any]
+
+    @property
+    def residual(self) -> bool:
+        return self.base != "none"
+
+    @property
+    def agent(self) -> str:
+        if not self.residual:
+            return self.algo
+        return f"{self.algo}_res" + ("" if self.base == "paper" else f"_{Path(self.base).stem}")
+
+    def train_command(self, out: Path) -> list[str]:
+        """The equivalent ``predef train`` command line."""
+        cmd = ["predef", "train", "--algo", self.algo, "--timesteps", str(self.timesteps),
+               "--seed", str(self.seed), "--out", str(out), "--run-config", self.run_config]
+        if self.residual:
+            cmd[4:4] = ["--residual"]
+            cmd += ["--controller", str(self.controller)] if self.controller else []
+        if self.config:
+            cmd += ["--config", self.config]
+        cmd += [a for k, v in self.env.items() for a in ("--env", f"{k}={json.dumps(v)}")]
+        cmd += [a for k, v in self.overrides.items() for a in ("--set", f"{k}={json.dumps(v)}")]
+        return cmd + ["--no-progress-bar"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    path: Path
+    study: str
+    out: Path
+    heartbeat: int
+    points: tuple[GridPoint, ...]
+
+    @property
+    def digest(self) -> str:
+        text = json.dumps([dataclasses.asdict(p) for p in self.points], sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _as_list(value: Any, what: str) -> list[Any]:
+    out = value if isinstance(value, list) else [value]
+    if not out or any(v is None for v in out):
+        raise ConfigError(f"{what} must be a value or a non-empty list, got {value!r}")
+    return out
+
+
+def _rel(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(PROJECT_ROOT))
+    except ValueError:
+        return str(path.resolve())
+
+
+def _resolve(p: str, base_dir: Path) -> Path:
+    for root in (base_dir, PROJECT_ROOT, Path.cwd()):
+        if (root / p).exists():
+            return (root / p).resolve()
+    raise ConfigError(f"file {p!r} not found (relative to {base_dir}, {PROJECT_ROOT} or the cwd)")
+
+
+def load_grid(path: str | Path, out: str | Path | None = None) -> Grid:
+    """Read and check a grid YAML (see module docstring); every point's config is loaded and
+    its hyperparameters checked against the algorithm's class. ``out`` replaces the grid's."""
+    path = Path(path)
+    data = load_yaml(path)
+    reject_unknown(f"grid {path}", data, _GRID_KEYS)
+    base_dir = path.resolve().parent
+    blocks = data.get("blocks")
+    if not isinstance(blocks, list) or not blocks:
+        raise ConfigError(f"grid {path}: blocks must be a non-empty list of mappings")
+    heartbeat = int(data.get("heartbeat", 60))
+    if heartbeat <= 0:
+        raise ConfigError(f"grid {path}: heartbeat must be > 0 s, got {heartbeat}")
+    points: dict[str, GridPoint] = {}
+    for i, block in enumerate(blocks):
+        where = f"grid {path}: blocks[{i}]"
+        if not isinstance(block, Mapping):
+            raise ConfigError(f"{where} must be a mapping")
+        reject_unknown(where, block, _BLOCK_KEYS)
+        for need in ("algo", "task", "timesteps", "seed"):
+            if need not in block:
+                raise ConfigError(f"{where}: {need} is required")
+        for p in _block_points(block, data, base_dir, where):
+            if p.key in points:
+                raise ConfigError(f"{where}: point {p.key!r} appears twice (give blocks a group)")
+            points[p.key] = p
+    out_dir = Path(out) if out is not None else Path(data.get("out") or f"runs/sweeps/{path.stem}")
+    if not out_dir.is_absolute():
+        out_dir = PROJECT_ROOT / out_dir if out is None else out_dir.resolve()
+    return Grid(path, str(data.get("study") or path.stem), out_dir, heartbeat, tuple(points.values()))
+
+
+def _block_points(block: Mapping[str, Any], grid: Mapping[str, Any], base_dir: Path, where: str):
+    algos = _as_list(block["algo"], f"{where}: algo")
+    for a in algos:
+        if a not in ALGOS:
+            raise ConfigError(f"{where}: algo must be one of {list(ALGOS)}, got {a!r}")
+    bases = _as_list(block.get("base", "none"), f"{where}: base")
+    ts = block["timesteps"]
+    for task, base, algo in itertools.product(_as_list(block["task"], f"{where}: task"), bases, algos):
+        if task in TASK_RUN_CONFIGS:
+            run_config, short = TASK_RUN_CONFIGS[task], task.split("/")[-1]
+        elif isinstance(task, str) and task.endswith((".yaml", ".yml")):
+            run_config, short = _resolve(task, base_dir), Path(task).stem
+        else:
+            raise ConfigError(f"{where}: task must be one of {sorted(TASK_RUN_CONFIGS)} or a run "
+                              f"config YAML, got {task!r}")
+        if base in BASES:
+            controller = BASES[base]
+        elif isinstance(base, str) and base.endswith((".yaml", ".yml")):
+            controller = _resolve(base, base_dir)
+        else:
+            raise ConfigError(f"{where}: base must be one of {list(BASES)} or a controller YAML, got {base!r}")
+        config = block.get("config")
+        if isinstance(config, Mapping):
+            config = config.get(algo)
+        config_path = str(_resolve(config, base_dir)) if config else None
+        overrides = {**(grid.get("set") or {}), **(block.get("set") or {}),
+                     **((block.get("algo_set") or {}).get(algo) or {}),
+                     **((block.get("base_set") or {}).get(base) or {})}
+        cfg = load_train_config(algo, config_path, overrides)
+        check_hyperparams(algo, cfg, overrides)
+        budgets = ts.get(algo) if isinstance(ts, Mapping) else ts
+        for steps, seed in itertools.product(_as_list(budgets, f"{where}: timesteps ({algo})"),
+                                             _as_list(block["seed"], f"{where}: seed")):
+            if not isinstance(steps, int) or steps <= 0:
+                raise ConfigError(f"{where}: timesteps must be positive integers, got {steps!r}")
+            if not isinstance(seed, int):
+                raise ConfigError(f"{where}: seed must be integers, got {seed!r}")
+            group = str(block.get("group") or short)
+            p = GridPoint("", group, algo, base, str(task), _rel(run_config), steps, int(seed),
+                          _rel(Path(config_path)) if config_path else None,
+                          _rel(controller) if controller else None, overrides,
+                          {**(grid.get("env") or {}), **(block.get("env") or {})})
+            yield dataclasses.replace(p, key=f"{group}/{p.agent}_s{seed}")
+
+
+# --- study ------------------------------------------------------------------------------------
+def _open(grid: Grid, storage: str | None, create: bool):
+    """(study, storage) of the grid; the creating worker queues every point once."""
+    optuna = import_optuna()
+    retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)
+    if storage is None:
+        if not (grid.out / LOCAL_STUDY_FILE).is_file() and not create:
+            raise ConfigError(f"no sweep in {grid.out} yet (run predef sweep --grid {grid.path})")
+        grid.out.mkdir(parents=True, exist_ok=True)
+    store = open_storage(storage, grid.out / LOCAL_STUDY_FILE, grid.heartbeat, retry)
+    record = {"command": "sweep", "grid": grid.digest, "n_points": len(grid.points)}
+    study, created = open_study(store, grid.study, record, create=create)
+    if created:
+        keys = [p.key for p in grid.points]
+        dist = optuna.distributions.CategoricalDistribution(keys)
+        for p in grid.points:
+            study.add_trial(optuna.trial.create_trial(
+                state=optuna.trial.TrialState.WAITING, params={POINT_PARAM: p.key},
+                distributions={POINT_PARAM: dist}, user_attrs={"point": dataclasses.asdict(p)}))
+        study.set_user_attr("queued", True)
+    else:
+        for _ in range(600):  # the creator is still queueing
+            if study.user_attrs.get("queued"):
+                break
+            time.sleep(0.1)
+    return study, store, retry
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _reap_stale(study: Any, retry: Any, heartbeat: int) -> list[int]:
+    """Fail (and re-queue) running points whose worker stopped; returns their trial numbers."""
+    optuna = import_optuna()
+    from optuna.trial import TrialState
+
+    optuna.storages.fail_stale_trials(study)  # RDB heartbeat (a no-op on the journal file)
+    host, now, reaped = socket.gethostname(), time.time(), []
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        worker = t.user_attrs.get("worker") or {}
+        beat = t.system_attrs.get("heartbeat")
+        if beat is None and t.datetime_start is not None:
+            beat = t.datetime_start.timestamp()
+        dead = worker.get("host") == host and not _alive(int(worker.get("pid", -1)))
+        if dead or (beat is not None and now - beat > 3 * heartbeat):
+            try:
+                if study._storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
+                    reaped.append(t.number)
+                    retry(study, study._storage.get_trial(t._trial_id))
+            except optuna.exceptions.UpdateFinishedTrialError:
+                pass
+    return reaped
+
+
+def _claim(study: Any):
+    """A WAITING point moved to RUNNING by this worker (None when the queue is empty)."""
+    optuna = import_optuna()
+    from optuna.trial import TrialState
+
+    for t in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+        try:
+            if study._storage.set_trial_state_values(t._trial_id, state=TrialState.RUNNING):
+                return optuna.Trial(study, t._trial_id)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            continue
+    return None
+
+
+class _Heartbeat:
+    """Records a running point's liveness every ``interval`` s (RDB: Optuna's heartbeat table;
+    else a ``heartbeat`` system attr)."""
+
+    def __init__(self, study: Any, trial_id: int, interval: int):
+        self.storage, self.trial_id, self.interval = study._storage, trial_id, interval
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while True:
+            if hasattr(self.storage, "record_heartbeat") and self.storage.get_heartbeat_interval():
+                self.storage.record_heartbeat(self.trial_id)
+            self.storage.set_trial_system_attr(self.trial_id, "heartbeat", time.time())
+            if self.stop.wait(self.interval):
+                return
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.thread.join()
+
+
+# --- running -------------------------------------------------------------------------------------
+def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,
+          max_points: int | None = None, wait: bool = False) -> dict[str, Any]:
+    """Run points of the grid until none is left (or ``max_points`` ran); returns the status.
+
+    Args:
+        grid_path: the grid YAML.
+        storage: an SQLAlchemy URL shared by workers on many machines (None: ``OUT/study.log``).
+        out: replaces the grid's ``out``.
+        max_points: stop after this many points in this worker.
+        wait: while other workers' points run, keep polling (to re-run one whose worker dies).
+    """
+    from optuna.trial import TrialState
+
+    from agents.learning.training import train
+
+    grid = load_grid(grid_path, out)
+    study, _, retry = _open(grid, storage, create=True)
+    points = {p.key: p for p in grid.points}
+    done = 0
+    while max_points is None or done < max_points:
+        _reap_stale(study, retry, grid.heartbeat)
+        trial = _claim(study)
+        if trial is None:
+            running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+            if wait and running:
+                time.sleep(min(grid.heartbeat, 10))
+                continue
+            break
+        key = study._storage.get_trial(trial._trial_id).params[POINT_PARAM]
+        trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
+        if _finished_elsewhere(study, key, trial.number):
+            study.tell(trial, state=TrialState.FAIL)  # a duplicate queue entry: the point is done
+            continue
+        point, run_dir = points[key], grid.out / key
+        try:
+            with _Heartbeat(study, trial._trial_id, grid.heartbeat):
+                summary = train(point.algo, residual=point.residual, config_path=point.config,
+                                timesteps=point.timesteps, seed=point.seed, out=run_dir,
+                                run_config=PROJECT_ROOT / point.run_config,
+                                controller=PROJECT_ROOT / point.controller if point.controller else None,
+                                env_overrides=point.env, overrides=point.overrides,
+                                progress_bar=False, resume=True)
+        except BaseException as exc:
+            trial.set_user_attr("error", f"{type(exc).__name__}: {exc}"[:500])
+            study.tell(trial, state=TrialState.FAIL)
+            retry(study, study._storage.get_trial(trial._trial_id))
+            raise
+        row = _row(point, summary, run_dir, trial.number)
+        (run_dir / "sweep_point.json").write_text(json.dumps(
+            {"point": dataclasses.asdict(point), "row": row,
+             "train_command": shlex.join(point.train_command(run_dir))}, indent=2, default=str) + "\n")
+        trial.set_user_attr("row", row)
+        study.tell(trial, row["last_eval_return"])
+        write_results(study, grid.out / "results.csv")
+        done += 1
+    status = sweep_status(grid_path, storage, out, study=study)
+    write_results(study, grid.out / "results.csv")
+    return status
+
+
+def _finished_elsewhere(study: Any, key: str, number: int) -> bool:
+    from optuna.trial import TrialState
+
+    for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.RUNNING)):
+        if t.number != number and t.params.get(POINT_PARAM) == key and (
+                t.state == TrialState.COMPLETE or t.number < number):
+            return True
+    return False
+
+
+def _row(point: GridPoint, summary: Mapping[str, Any], run_dir: Path, number: int) -> dict[str, Any]:
+    from predef_env.tasks import normalized_score, reference_returns
+
+    ev = np.load(run_dir / "evaluations.npz")
+    means = ev["results"].mean(axis=1)
+    row: dict[str, Any] = {
+        "point": point.key, "group": point.group, "agent": point.agent, "algo": point.algo,
+        "base": point.base, "task": point.task, "seed": point.seed, "budget": point.timesteps,
+        "timesteps": int(summary["timesteps"]), "wall_clock_s": float(summary["wall_clock_s"]),
+        "resumed_from_steps": summary.get("resumed_from_steps"),
+        "last_eval_return": float(means[-1]), "best_eval_return": float(means.max()),
+        "n_evaluations": int(len(means)), "trial": number, "run_dir": _rel(run_dir)}
+    if point.task in reference_returns()["tasks"]:
+        row["last_eval_score"] = normalized_score(point.task, row["last_eval_return"])
+    return row
+
+
+def write_results(study: Any, path: Path) -> list[dict[str, Any]]:
+    """``results.csv``: the row of every finished point, once each (the first to finish)."""
+    from optuna.trial import TrialState
+
+    rows: dict[str, dict[str, Any]] = {}
+    for t in sorted(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)),
+                    key=lambda t: t.number):
+        row = t.user_attrs.get("row")
+        if row is not None:
+            rows.setdefault(row["point"], row)
+    table = [rows[k] for k in sorted(rows)]
+    if table:
+        fields = list(dict.fromkeys(k for r in table for k in r))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=fields)
+            w.writeheader()
+            w.writerows(table)
+        tmp.replace(path)
+    return table
+
+
+def sweep_status(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,
+                 study: Any = None) -> dict[str, Any]:
+    """Points done, running (with their workers) and left, and failed attempts."""
+    from optuna.trial import TrialState
+
+    grid = load_grid(grid_path, out)
+    if study is None:
+        study, _, _ = _open(grid, storage, create=False)
+    by_state: dict[str, list[str]] = {"done": [], "running": []}
+    workers: dict[str, Any] = {}
+    failed = 0
+    for t in study.get_trials(deepcopy=False):
+        key = t.params.get(POINT_PARAM)
+        if t.state == TrialState.COMPLETE:
+            by_state["done"].append(key)
+        elif t.state == TrialState.RUNNING:
+            by_state["running"].append(key)
+            workers[key] = t.user_attrs.get("worker")
+        elif t.state == TrialState.FAIL:
+            failed += 1
+    done, running = set(by_state["done"]), set(by_state["running"]) - set(by_state["done"])
+    left = [p.key for p in grid.points if p.key not in done and p.key not in running]
+    return {"study": grid.study, "out": str(grid.out), "points": len(grid.points), "done": len(done),
+            "running": len(running), "left": len(left), "failed_attempts": failed,
+            "running_points": {k: workers.get(k) for k in sorted(running)}, "left_points": left}
+
+
+# --- CLI -------------------------------------------------------------------------------------------
+def _add_sweep(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--grid", required=True, help="grid YAML (configs/sweeps/NAME.yaml)")
+    p.add_argument("--storage", default=None,
+                   help="SQLAlchemy URL shared by all workers, e.g. postgresql://user:pw@host/db "
+                        "(default: OUT/study.log)")
+    p.add_argument("--out", default=None, help="run directories (default: the grid's out)")
+    p.add_argument("--status", action="store_true", help="print done/running/left and exit")
+    p.add_argument("--max-points", type=int, default=None, help="stop after this many points")
+    p.add_argument("--wait", action="store_true",
+                   help="while other workers' points run, keep polling (re-runs a dead worker's point)")
+
+
+@command("sweep", "run an experiment grid as workers over a shared Optuna study (resumable)")(_add_sweep)
+def _run_sweep(args: argparse.Namespace) -> int:
+    if args.max_points is not None and args.max_points <= 0:
+        raise ConfigError(f"--max-points must be a positive integer, got {args.max_points}")
+    if args.status:
+        st = sweep_status(args.grid, args.storage, args.out)
+    else:
+        st = sweep(args.grid, args.storage, args.out, args.max_points, args.wait)
+    print(f"{st['study']}: {st['done']} done, {st['running']} running, {st['left']} left "
+          f"of {st['points']} ({st['failed_attempts']} failed attempts)  [{st['out']}]")
+    for key, worker in st["running_points"].items():
+        print(f"  running  {key}  ({worker})")
+    for key in st["left_points"]:
+        print(f"  left     {key}")
+    return 0

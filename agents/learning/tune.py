@@ -1,0 +1,401 @@
+"""Hyperparameter tuning with Optuna: ``predef tune``, and the one check of hyperparameter names.
+
+``predef tune --algo {ppo,sac,td3} [--residual] [--env ID] --trials N --timesteps T --study NAME
+[--storage URL] --out DIR`` calls :func:`tune`. Every worker that runs the same command on the
+same storage joins the study (:mod:`agents.learning._storage`: no ``--storage`` = the local
+journal file ``DIR/study.log``; ``postgresql://...`` = one study for workers on many
+machines). Each worker runs ``N`` trials. A trial samples the algorithm's table in
+:data:`SEARCH_SPACES` (rl_zoo3's ``hyperparams_opt.py`` style: one function per algorithm
+returning dotted train-config overrides), trains ``T`` env steps with
+:func:`~agents.learning.training.train` into ``DIR/trials/<number>/``, reports the mean
+EvalCallback return after each of ``--n-evaluations`` evaluations
+(:class:`~agents.learning.callbacks.ReportToTrial`) so the pruner (:data:`PRUNERS`, median by
+default) can stop it, and returns the last one. Sampler: :data:`SAMPLERS` (TPE by default).
+
+Written: ``DIR/study.log`` (local storage), ``DIR/trials/<n>/`` (run directories),
+``DIR/best_config.yaml`` and the tuned train config (default
+``configs/train/tuned/<algo>[_residual[_<base>]]_<task>.yaml``): the algorithm's train YAML
+with the best trial's values set, loadable by ``predef train --config``. Both are rewritten
+whenever a trial beats the best (an Optuna ``(study, trial)`` callback).
+
+Bad input (a :class:`~predef_env.config.ConfigError`, exit 2, nothing written): ``--trials`` or
+``--timesteps`` <= 0, an unknown ``--env`` id, a hyperparameter that the algorithm's class does
+not take (:func:`check_hyperparams`, before any env is built), an unreachable storage, a study
+of the same name made for another algorithm, residual flag, task or budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import shlex
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from agents.cli import command
+from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, normalise_url, open_storage, open_study
+from agents.learning.config import ALGOS, DEFAULT_TRAIN_DIR, load_train_config
+from agents.paths import CONFIG_DIR, PROJECT_ROOT
+from predef_env.config import ConfigError, dump_yaml, load_yaml
+
+__all__ = ["tune", "SEARCH_SPACES", "SAMPLERS", "PRUNERS", "TASK_RUN_CONFIGS", "task_run_config",
+           "check_hyperparams", "tuned_config_path"]
+
+TUNED_DIR = DEFAULT_TRAIN_DIR / "tuned"
+# --env ID -> run config (env_id + the paper controller as base; configs/tasks/)
+TASK_RUN_CONFIGS: dict[str, Path] = {
+    f"predef_env/{name}": CONFIG_DIR / "tasks" / f"{name}.yaml"
+    for name in ("QuantizedElectromech-v0", "QuantizedElectromechRL-v0", "QuantizedElectromechRL-Robust-v0")
+}
+
+
+def task_run_config(env_id: str) -> Path:
+    """The run config of a registered task id (ConfigError naming the ids for another)."""
+    if env_id not in TASK_RUN_CONFIGS:
+        raise ConfigError(f"--env must be one of {sorted(TASK_RUN_CONFIGS)}, got {env_id!r}")
+    return TASK_RUN_CONFIGS[env_id]
+
+
+# --- search spaces (rl_zoo3 hyperparams_opt.py style) ------------------------------------------
+_NET_ARCH = {"small": [64, 64], "medium": [256, 256]}
+
+
+def _ppo_space(trial: Any, residual: bool) -> dict[str, Any]:
+    hp = {
+        "batch_size": trial.suggest_categorical("batch_size", [64, 128, 256, 512]),
+        "n_steps": trial.suggest_categorical("n_steps", [256, 512, 1024, 2048]),
+        "gamma": trial.suggest_categorical("gamma", [0.95, 0.98, 0.99, 0.995, 0.999]),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
+        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
+        "n_epochs": trial.suggest_categorical("n_epochs", [5, 10, 20]),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98, 0.99]),
+        "max_grad_norm": trial.suggest_categorical("max_grad_norm", [0.3, 0.5, 1.0, 2.0]),
+        "vf_coef": trial.suggest_float("vf_coef", 0.0, 1.0),
+    }
+    arch = _NET_ARCH[trial.suggest_categorical("net_arch", list(_NET_ARCH))]
+    hp["policy_kwargs.net_arch"] = {"pi": arch, "vf": arch}
+    hp["policy_kwargs.activation_fn"] = trial.suggest_categorical("activation_fn", ["tanh", "relu"])
+    out = {f"hyperparams.{k}": v for k, v in hp.items()}
+    std_key = "residual.log_std_init" if residual else "hyperparams.policy_kwargs.log_std_init"
+    out[std_key] = trial.suggest_float("log_std_init", -4.0, 0.0)
+    return out
+
+
+def _off_policy_common(trial: Any) -> dict[str, Any]:
+    train_freq = trial.suggest_categorical("train_freq", [1, 4, 8, 16])
+    return {
+        "gamma": trial.suggest_categorical("gamma", [0.95, 0.98, 0.99, 0.995, 0.999]),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-2, log=True),
+        "batch_size": trial.suggest_categorical("batch_size", [64, 128, 256, 512]),
+        "buffer_size": trial.suggest_categorical("buffer_size", [10_000, 100_000, 1_000_000]),
+        "tau": trial.suggest_categorical("tau", [0.001, 0.005, 0.01, 0.02, 0.05]),
+        "train_freq": train_freq,
+        "gradient_steps": train_freq,  # rl_zoo3: one gradient step per env step
+        "policy_kwargs.net_arch": _NET_ARCH[trial.suggest_categorical("net_arch", list(_NET_ARCH))],
+    }
+
+
+def _sac_space(trial: Any, residual: bool) -> dict[str, Any]:
+    hp = _off_policy_common(trial)
+    # residual agents keep their small exploration (config's residual.hyperparams)
+    section = "residual" if residual else "scratch"
+    return {f"{section}.hyperparams.{k}": v for k, v in hp.items()}
+
+
+def _td3_space(trial: Any, residual: bool) -> dict[str, Any]:
+    section = "residual" if residual else "scratch"
+    out = {f"{section}.hyperparams.{k}": v for k, v in _off_policy_common(trial).items()}
+    std = trial.suggest_float("noise_std", 0.0 if residual else 0.05, 0.3 if residual else 1.0)
+    if residual:
+        out["residual.noise_std"] = std
+    else:
+        out.update({"scratch.hyperparams.noise_type": "normal", "scratch.hyperparams.noise_std": std})
+    return out
+
+
+# algo -> (trial, residual) -> dotted train-config overrides
+SEARCH_SPACES: dict[str, Callable[[Any, bool], dict[str, Any]]] = {
+    "ppo": _ppo_space, "sac": _sac_space, "td3": _td3_space}
+
+
+def _tpe(seed: int | None):
+    return import_optuna().samplers.TPESampler(n_startup_trials=5, multivariate=True, seed=seed)
+
+
+def _random(seed: int | None):
+    return import_optuna().samplers.RandomSampler(seed=seed)
+
+
+def _median(n_evaluations: int):
+    return import_optuna().pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=n_evaluations // 3)
+
+
+def _no_pruner(n_evaluations: int):
+    return import_optuna().pruners.NopPruner()
+
+
+SAMPLERS: dict[str, Callable[[int | None], Any]] = {"tpe": _tpe, "random": _random}
+PRUNERS: dict[str, Callable[[int], Any]] = {"median": _median, "none": _no_pruner}
+
+
+# --- checks --------------------------------------------------------------------------------------
+# keys of a config's hyperparams that make_model turns into constructor arguments itself
+_CONFIG_ONLY = {"noise_type", "noise_std"}
+
+
+def check_hyperparams(algo: str, cfg: Mapping[str, Any], extra: Mapping[str, Any] | None = None) -> None:
+    """ConfigError for a hyperparameter the algorithm's SB3 class does not take.
+
+    Checks ``cfg['hyperparams']``, ``cfg['scratch'|'residual']['hyperparams']`` and the dotted
+    keys of ``extra`` under those sections against ``inspect.signature(cls.__init__)``.
+    Builds no environment.
+    """
+    from agents.learning.model import algo_class
+
+    cls = algo_class(algo)
+    allowed = set(inspect.signature(cls.__init__).parameters) - {"self", "env"} | _CONFIG_ONLY
+    names = set(cfg.get("hyperparams") or {})
+    for section in ("scratch", "residual"):
+        names |= set((cfg.get(section) or {}).get("hyperparams") or {})
+    for dotted in extra or {}:
+        parts = dotted.split(".")
+        if parts[0] == "hyperparams" and len(parts) > 1:
+            names.add(parts[1])
+        elif parts[0] in ("scratch", "residual") and len(parts) > 2 and parts[1] == "hyperparams":
+            names.add(parts[2])
+    unknown = sorted(names - allowed)
+    if unknown:
+        raise ConfigError(f"unknown hyperparameter(s) {unknown} for {ALGOS[algo]} "
+                          f"(its arguments: {sorted(allowed - {'policy'})})")
+
+
+def _positive(name: str, value: int) -> int:
+    if int(value) <= 0:
+        raise ConfigError(f"{name} must be a positive integer, got {value}")
+    return int(value)
+
+
+def tuned_config_path(algo: str, residual: bool, env_id: str | None, controller: str | Path | None) -> Path:
+    """``configs/train/tuned/<algo>[_residual[_<base>]]_<task>.yaml`` (task: id without
+    namespace, or ``default`` = the train YAML's run config)."""
+    task = env_id.split("/")[-1] if env_id else "default"
+    name = algo + ("_residual" if residual else "")
+    if residual and controller is not None:
+        name += "_" + Path(controller).stem
+    return TUNED_DIR / f"{name}_{task}.yaml"
+
+
+def _rel(path: str | Path) -> str:
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(PROJECT_ROOT))
+    except ValueError:
+        return str(p)
+
+
+# --- the library function ------------------------------------------------------------------------
+def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
+         residual: bool = False, env_id: str | None = None, storage: str | None = None,
+         config_path: str | Path | None = None, controller: str | Path | None = None,
+         overrides: Mapping[str, Any] | None = None, n_evaluations: int = 5, seed: int = 0,
+         sampler: str = "tpe", pruner: str = "median", config_out: str | Path | None = None,
+         callbacks: list[Callable] | None = None) -> dict[str, Any]:
+    """Run ``trials`` trials of the study ``study`` in this process; returns the best so far.
+
+    Args:
+        algo, residual, config_path, controller: as :func:`~agents.learning.training.train`.
+        trials: trials this worker runs (other workers on the same storage add theirs).
+        timesteps: env steps per trial.
+        study: Optuna study name; its ``predef`` user attr records algo, residual, task,
+            timesteps, train config and base, and a worker asking for others is refused.
+        out: folder of trial run directories (and the local study file).
+        env_id: a registered task id (:data:`TASK_RUN_CONFIGS`); None: the train YAML's run config.
+        storage: an SQLAlchemy URL (None: ``out/study.log``).
+        overrides: fixed dotted train-config keys on top of the YAML (not tuned).
+        n_evaluations: EvalCallback evaluations per trial (the pruner's reports).
+        seed: the training seed of every trial (and the sampler's).
+        sampler, pruner: keys of :data:`SAMPLERS` / :data:`PRUNERS`.
+        config_out: the tuned train config (default :func:`tuned_config_path`).
+        callbacks: extra Optuna ``(study, trial)`` callbacks.
+
+    Returns:
+        ``{"study", "n_trials", "best_trial", "best_value", "best_params", "config"}``.
+    """
+    from agents.learning.training import train
+
+    trials = _positive("--trials", trials)
+    timesteps = _positive("--timesteps", timesteps)
+    n_evaluations = _positive("--n-evaluations", n_evaluations)
+    for name, value, table in (("--sampler", sampler, SAMPLERS), ("--pruner", pruner, PRUNERS)):
+        if value not in table:
+            raise ConfigError(f"{name} must be one of {sorted(table)}, got {value!r}")
+    run_config = task_run_config(env_id) if env_id is not None else None
+    overrides = dict(overrides or {})
+    cfg = load_train_config(algo, config_path, overrides)
+    check_hyperparams(algo, cfg, overrides)
+    space = SEARCH_SPACES[algo]
+    check_hyperparams(algo, cfg, _probe_space(algo, residual))
+    out = Path(out)
+    config_out = Path(config_out) if config_out is not None else tuned_config_path(
+        algo, residual, env_id, controller)
+    record = {"command": "tune", "algo": algo, "residual": bool(residual), "env": env_id,
+              "timesteps": timesteps, "config": _rel(cfg["config_path"]),
+              "controller": _rel(controller) if controller else None}
+    if storage is not None:  # remote: check it before anything is written here
+        store = open_storage(storage, out / LOCAL_STUDY_FILE)
+        the_study, _ = open_study(store, study, record, sampler=SAMPLERS[sampler](seed),
+                                  pruner=PRUNERS[pruner](n_evaluations))
+        out.mkdir(parents=True, exist_ok=True)
+    else:
+        existed = (out / LOCAL_STUDY_FILE).is_file()
+        if existed:
+            from agents.learning._storage import check_record, existing_study
+
+            old = existing_study(open_storage(None, out / LOCAL_STUDY_FILE), study)
+            if old is not None:
+                check_record(old, record)
+        out.mkdir(parents=True, exist_ok=True)
+        store = open_storage(None, out / LOCAL_STUDY_FILE)
+        the_study, _ = open_study(store, study, record, sampler=SAMPLERS[sampler](seed),
+                                  pruner=PRUNERS[pruner](n_evaluations))
+    eval_freq = max(timesteps // n_evaluations, 1)
+
+    def objective(trial: Any) -> float:
+        import optuna
+
+        from agents.learning.callbacks import ReportToTrial
+
+        sampled = space(trial, residual)
+        trial.set_user_attr("overrides", sampled)
+        trial.set_user_attr("worker", _worker_id())
+        report = ReportToTrial(trial)
+        run_dir = out / "trials" / str(trial.number)
+        train(algo, residual=residual, config_path=config_path, timesteps=timesteps, seed=seed,
+              out=run_dir, run_config=run_config, controller=controller,
+              overrides={**overrides, **sampled, "eval.freq": eval_freq}, progress_bar=False,
+              callback_after_eval=report)
+        if report.pruned:
+            raise optuna.TrialPruned(f"pruned after evaluation {report.n_reports}")
+        if report.last_value is None:
+            raise ConfigError(f"trial {trial.number} made no evaluation (timesteps {timesteps}, "
+                              f"eval every {eval_freq} steps)")
+        return report.last_value
+
+    def write_best(study_: Any, trial: Any) -> None:
+        _write_tuned_config(study_, algo, cfg, run_config, controller, overrides, out, config_out,
+                            storage)
+
+    the_study.optimize(objective, n_trials=trials, callbacks=[write_best, *(callbacks or [])],
+                       catch=())
+    return _summary(the_study, config_out)
+
+
+def _probe_space(algo: str, residual: bool) -> dict[str, Any]:
+    """The overrides of one walk through a search space (first choice, lower bound), for checks."""
+
+    class Probe:
+        def suggest_categorical(self, name, choices):
+            return choices[0]
+
+        def suggest_float(self, name, low, high, log=False):
+            return low
+
+    return SEARCH_SPACES[algo](Probe(), residual)
+
+
+def _worker_id() -> str:
+    import os
+    import socket
+
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _summary(study: Any, config_out: Path) -> dict[str, Any]:
+    import optuna
+
+    done = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
+    out: dict[str, Any] = {"study": study.study_name, "n_trials": len(study.trials),
+                           "n_complete": len(done),
+                           "n_pruned": sum(t.state == optuna.trial.TrialState.PRUNED for t in study.trials)}
+    if done:
+        best = study.best_trial
+        out.update({"best_trial": best.number, "best_value": best.value, "best_params": best.params,
+                    "config": str(config_out)})
+    return out
+
+
+def _write_tuned_config(study: Any, algo: str, cfg: Mapping[str, Any], run_config: Path | None,
+                        controller: str | Path | None, overrides: Mapping[str, Any], out: Path,
+                        config_out: Path, storage: str | None) -> None:
+    """The train YAML with the best trial's values (and the fixed overrides) set."""
+    from agents.learning.config import _set_dotted
+
+    try:
+        best = study.best_trial
+    except ValueError:  # no complete trial yet
+        return
+    data = load_yaml(cfg["config_path"])
+    for dotted, value in {**overrides, **best.user_attrs.get("overrides", {})}.items():
+        _set_dotted(data, dotted, value)
+    data["run_config"] = _rel(run_config if run_config is not None else cfg["run_config"])
+    if controller is not None:
+        data["controller"] = _rel(controller)
+    elif isinstance(data.get("controller"), str):
+        data["controller"] = _rel(cfg["controller"])
+    data["description"] = (f"{data.get('description', algo)}; tuned: study {study.study_name!r} "
+                           f"trial {best.number}, mean eval return {best.value:.6g}")
+    where = "" if storage is None else f" --storage {_redacted(storage)}"
+    header = (f"# Tuned by predef tune (study {study.study_name}, trial {best.number} of "
+              f"{len(study.trials)}, value {best.value:.6g}){where}\n"
+              f"# params: {json.dumps(best.params)}\n")
+    for path in (config_out, out / "best_config.yaml"):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        dump_yaml(data, path)
+        path.write_text(header + path.read_text())
+
+
+def _redacted(url: str) -> str:
+    from agents.learning._storage import _redact
+
+    return _redact(normalise_url(url))
+
+
+# --- CLI -------------------------------------------------------------------------------------------
+def _add_tune(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--algo", required=True, choices=ALGOS)
+    p.add_argument("--residual", action="store_true", help="tune a residual agent on the base controller")
+    p.add_argument("--env", default=None, metavar="ID", choices=sorted(TASK_RUN_CONFIGS),
+                   help="registered task id (default: the train YAML's run config)")
+    p.add_argument("--trials", type=int, required=True, help="trials this worker runs")
+    p.add_argument("--timesteps", type=int, required=True, help="env steps per trial")
+    p.add_argument("--study", required=True, help="Optuna study name (shared by all workers)")
+    p.add_argument("--storage", default=None,
+                   help="SQLAlchemy URL, e.g. postgresql://user:pw@host/db (default: DIR/study.log)")
+    p.add_argument("--out", required=True, metavar="DIR", help="trial run directories (+ local study)")
+    p.add_argument("--config", default=None, help="train YAML to start from (default configs/train/ALGO.yaml)")
+    p.add_argument("--controller", default=None, help="base controller YAML (residual agents)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed train-config override")
+    p.add_argument("--n-evaluations", type=int, default=5, help="evaluations per trial (pruner reports)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sampler", default="tpe", choices=sorted(SAMPLERS))
+    p.add_argument("--pruner", default="median", choices=sorted(PRUNERS))
+    p.add_argument("--config-out", default=None,
+                   help="tuned train config (default configs/train/tuned/<algo>[_residual]_<task>.yaml)")
+
+
+@command("tune", "tune PPO/SAC/TD3 hyperparameters with Optuna (local file or shared PostgreSQL study)")(_add_tune)
+def _run_tune(args: argparse.Namespace) -> int:
+    from agents.learning.training import _parse_kv
+
+    summary = tune(args.algo, args.trials, args.timesteps, args.study, args.out, residual=args.residual,
+                   env_id=args.env, storage=args.storage, config_path=args.config,
+                   controller=args.controller, overrides=_parse_kv(args.set, "--set"),
+                   n_evaluations=args.n_evaluations, seed=args.seed, sampler=args.sampler,
+                   pruner=args.pruner, config_out=args.config_out)
+    summary["command"] = shlex.join(["predef", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
+    print(json.dumps(summary, indent=2, default=str))
+    return 0
