@@ -21,11 +21,12 @@ import numpy as np
 
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.metrics import settling_time_batch
+from agents.experiments.rollout import Trajectory
 from agents.policy import load_policy
 from agents.run_config import RunConfig, env_settings, make_env
 from predef_env.config import ConfigError
 
-__all__ = ["BatchResult", "run_batch", "SerialVectorEnv", "make_vector_env"]
+__all__ = ["BatchResult", "run_batch", "run_episodes_batched", "SerialVectorEnv", "make_vector_env"]
 
 
 class SerialVectorEnv:
@@ -176,3 +177,66 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
         iae=np.where(diverged, np.inf, np.sum(np.where(np.isfinite(absE), absE, 0.0), axis=1) * dt),
         peak_abs_u=peak, control_energy=energy, quantizer_switches=switches, diverged=diverged,
         t=t, e=E, backend=backend, wall_s=wall)
+
+
+def run_episodes_batched(run_cfg: RunConfig, policy: Any, seeds: Sequence[int],
+                         x0: Sequence[float] | None = None) -> list[Trajectory]:
+    """Episodes of ``policy``, one per seed, stepped together in one vector env.
+
+    The batched counterpart of calling :func:`agents.experiments.rollout.run_episode` once per
+    seed on ``make_env(run_cfg)``: row i is reset with ``seeds[i]`` (and ``x0``), the policy
+    is reset once and then gets one batched ``predict`` on the (N, obs_dim) observation per
+    step, and each row is recorded until its episode ends. Returns the N trajectories, equal
+    to the per-episode ones to rounding (the vector env's and the policy's batched
+    arithmetic; tested to 1e-9).
+    """
+    n = len(seeds)
+    venv, _ = make_vector_env(run_cfg, n, "vector")
+    options = None if x0 is None else {"x0": np.asarray(x0, dtype=float)}
+    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    n_max, m = venv.n_steps, venv.order
+    t = np.zeros((n, n_max + 1))
+    x = np.zeros((n, n_max + 1, m))
+    yr = np.zeros((n, n_max + 1))
+    u, q, rew = (np.zeros((n, n_max)) for _ in range(3))
+    has_eta = hasattr(policy, "eta_hat")
+    eta = np.zeros((n, n_max + 1, m)) if has_eta else None
+    x[:, 0], yr[:, 0] = venv.state, info["yr"]
+    if has_eta:
+        eta[:, 0] = policy.eta_hat
+    length = np.full(n, n_max)  # steps made by each row
+    diverged = np.zeros(n, dtype=bool)
+    switches = np.zeros(n, dtype=np.int64)
+    clipped = np.zeros(n, dtype=np.int64)
+    alive = np.ones(n, dtype=bool)
+    state = None
+    for k in range(n_max):
+        action, state = policy.predict(obs, state=state, episode_start=None, deterministic=True)
+        obs, r, term, trunc, info = venv.step(np.asarray(action, dtype=np.float32).reshape(n, 1))
+        rows = np.flatnonzero(alive)
+        t[rows, k + 1], x[rows, k + 1], yr[rows, k + 1] = info["t"][rows], venv.state[rows], info["yr"][rows]
+        u[rows, k], q[rows, k], rew[rows, k] = info["u"][rows], info["q"][rows], r[rows]
+        clipped[rows] += info["action_clipped"][rows]
+        if has_eta:
+            eta[rows, k + 1] = np.broadcast_to(policy.eta_hat, (n, m))[rows]
+        ended = alive & (term | trunc)
+        if ended.any():
+            idx = np.flatnonzero(ended)
+            length[idx] = k + 1
+            diverged[idx] = info["diverged"][idx]
+            switches[idx] = info["quantizer_switches"][idx]
+            alive &= ~ended
+            if not alive.any():
+                break
+    venv.close()
+    out = []
+    for i in range(n):
+        L = int(length[i])
+        out.append(Trajectory(t=t[i, :L + 1], x=x[i, :L + 1], yr=yr[i, :L + 1],
+                              e=x[i, :L + 1, 0] - yr[i, :L + 1], u=u[i, :L], q=q[i, :L],
+                              reward=rew[i, :L], eta_hat=None if eta is None else eta[i, :L + 1],
+                              diverged=bool(diverged[i]), quantizer_switches=int(switches[i]),
+                              dt=venv.dt, predefined_time=venv.T, clipped_steps=int(clipped[i])))
+    return out

@@ -18,12 +18,17 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.cli import add_config_and_out, command
+from agents.cli import command
 from agents.experiments._io import write_csv, write_json
-from agents.experiments.evaluate import evaluate_episodes
+from agents.experiments.evaluate import (
+    add_batching,
+    add_optional_config_and_out,
+    default_run_config,
+    evaluate_episodes,
+)
 from agents.experiments.plots import plot_compare
 from agents.policy import policy_label, split_label
-from agents.run_config import RunConfig, load_run_config, resolve_run_config
+from agents.run_config import RunConfig
 from predef_env.config import ConfigError
 
 __all__ = [
@@ -56,17 +61,21 @@ def format_value(v: float, f: str) -> str:
     return format(v, f)
 
 
-def compare(run_cfg: RunConfig | str | Path, policies: Sequence[str], out: str | Path | None = None,
-            episodes: int = 10, seed: int = 0, fixed_x0: bool = False) -> list[dict[str, Any]]:
+def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
+            out: str | Path | None = None, episodes: int = 10, seed: int = 0,
+            fixed_x0: bool = False, batched: bool | None = None) -> list[dict[str, Any]]:
     """Evaluate several policies on the same seeded episodes; one table, overlaid plots.
 
     Writes ``table.md`` and ``table.csv`` (one row per policy: means over episodes of IAE,
     RMSE, max|e| after T_j, control energy, peak |u|, switches; median settling time; settled
     and diverged fractions), ``error.png`` and ``control.png`` (first episode, overlaid), and
     each policy's ``<label>/summary.json`` and ``<label>/episodes.csv``. Returns the rows
-    (``policy`` plus the summary statistics, unformatted).
+    (``policy`` plus the summary statistics, unformatted). ``run_cfg`` None: the first
+    trained-model directory's own (:func:`~agents.experiments.evaluate.default_run_config`).
+    ``batched``: as for :func:`~agents.experiments.evaluate.evaluate` (None: trained-model
+    directories batched, the others per episode).
     """
-    run_cfg, path = resolve_run_config(run_cfg)
+    run_cfg, path = default_run_config(run_cfg, list(policies))
     if not policies:
         raise ConfigError("compare needs at least one policy")
     labels = [policy_label(p) for p in policies]
@@ -75,7 +84,8 @@ def compare(run_cfg: RunConfig | str | Path, policies: Sequence[str], out: str |
     rows, trajs = [], {}
     out = None if out is None else Path(out)
     for spec, label in zip(policies, labels):
-        summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True)
+        summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True,
+                                                    batched)
         trajs[label] = first
         rows.append({"policy": label, "policy_spec": split_label(spec)[1],
                      **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
@@ -130,16 +140,18 @@ def diverged_fraction(row: Mapping[str, Any]) -> float:
 
 
 def _add_compare(p: argparse.ArgumentParser) -> None:
-    add_config_and_out(p)
+    add_optional_config_and_out(p)
     p.add_argument("--policies", nargs="+", required=True, help="policy specs (LABEL=SPEC allowed)")
     p.add_argument("--episodes", type=int, default=10, help="number of seeded episodes")
     p.add_argument("--seed", type=int, default=0, help="master seed")
     p.add_argument("--fixed-x0", action="store_true", help="start at the run config's x0")
+    add_batching(p)
 
 
 @command("compare", "compare policies on the same episodes: table.md/.csv and overlaid plots")(_add_compare)
 def _run_compare(args: argparse.Namespace) -> int:
-    rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0)
-    print(compare_markdown(rows, args.episodes, args.seed, args.config,
-                           load_run_config(args.config).band), end="")
+    rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0,
+                   args.batched)
+    run_cfg, path = default_run_config(args.config, args.policies)
+    print(compare_markdown(rows, args.episodes, args.seed, path, run_cfg.band), end="")
     return 0

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import add_config_and_out, command
+from agents.cli import command
 from agents.experiments._io import write_csv, write_json
 from agents.experiments.metrics import summarize
 from agents.experiments.rollout import Trajectory, run_episode
@@ -66,9 +66,22 @@ def _summaries(rows: list[dict[str, Any]], names: Sequence[str]) -> dict[str, di
     return {k: summarize([float(r[k]) for r in rows], worst=_metric_direction(k)) for k in names}
 
 
+def batched_by_default(spec: str) -> bool:
+    """Whether ``spec`` is evaluated batched by default: trained-model directories are
+    (one vector env, one batched predict per step); analytic and YAML controllers keep the
+    per-episode path of their recorded results."""
+    return Path(split_label(spec)[1]).is_dir()
+
+
 def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
-                  keep_first: bool) -> tuple[list[dict[str, Any]], list[str], Trajectory | None]:
-    """Rows (seed, x0, metrics) of ``episodes`` seeded episodes, and the first trajectory."""
+                  keep_first: bool, batched: bool | None = None
+                  ) -> tuple[list[dict[str, Any]], list[str], Trajectory | None]:
+    """Rows (seed, x0, metrics) of ``episodes`` seeded episodes, and the first trajectory.
+
+    ``batched`` (None: :func:`batched_by_default`) steps all episodes in one vector env
+    (:func:`agents.experiments.batch.run_episodes_batched`); otherwise one at a time
+    (:func:`run_episode`). Both give the same rows (to 1e-9).
+    """
     if episodes < 1:
         raise ConfigError(f"episodes must be >= 1, got {episodes}")
     env = make_env(run_cfg)
@@ -80,8 +93,14 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
         x0 = list(run_cfg.x0)
     rows, names, first = [], [], None
     scored = run_cfg.env_id in reference_returns()["tasks"]
-    for i, s in enumerate(episode_seeds(seed, episodes)):
-        traj = run_episode(env, policy, seed=s, x0=x0)
+    seeds = episode_seeds(seed, episodes)
+    if batched if batched is not None else batched_by_default(spec):
+        from agents.experiments.batch import run_episodes_batched  # noqa: PLC0415  (imports this module)
+
+        trajs = run_episodes_batched(run_cfg, policy, seeds, x0)
+    else:
+        trajs = (run_episode(env, policy, seed=s, x0=x0) for s in seeds)
+    for i, (s, traj) in enumerate(zip(seeds, trajs)):
         met = traj.metrics(run_cfg.band)
         if scored:  # an RL id: the D4RL-style score of the episode return
             met["normalized_score"] = normalized_score(run_cfg.env_id, met["return"])
@@ -95,18 +114,23 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
     return rows, names, first
 
 
-def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path, episodes: int = 20, seed: int = 0,
-             out: str | Path | None = None, fixed_x0: bool = False) -> dict[str, Any]:
+def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, episodes: int = 20,
+             seed: int = 0, out: str | Path | None = None, fixed_x0: bool = False,
+             batched: bool | None = None) -> dict[str, Any]:
     """Evaluate one policy on seeded episodes; returns (and writes to ``out``) the summary.
 
     Args:
         policy_spec: see :func:`load_policy` (``analytic``, a YAML, a model directory).
-        run_cfg: a :class:`RunConfig` or the path of a run config YAML.
+        run_cfg: a :class:`RunConfig` or the path of a run config YAML; None for a trained
+            model directory: the run config it was trained on, with its evaluation settings
+            (:func:`default_run_config`).
         episodes: number of episodes (>= 1).
         seed: master seed S; episode i uses ``episode_seeds(S, episodes)[i]``.
         out: output folder for ``episodes.csv`` and ``summary.json`` (None: write nothing).
         fixed_x0: start every episode at the run config's ``x0`` instead of the env's random
             start-state distribution (references and parameter draws stay seeded).
+        batched: all episodes in one vector env with one batched predict per step (None:
+            for trained-model directories; see :func:`batched_by_default`). Same results.
 
     Returns the summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
     :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
@@ -114,8 +138,9 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path, episodes: int = 
     ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
     ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
     """
-    run_cfg, path = resolve_run_config(run_cfg)
-    summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path, False)
+    run_cfg, path = default_run_config(run_cfg, [policy_spec])
+    summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path, False,
+                                         batched)
     if out is not None:
         out = Path(out)
         write_csv(rows, out / "episodes.csv")
@@ -123,9 +148,26 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path, episodes: int = 
     return summary
 
 
+def default_run_config(run_cfg: RunConfig | str | Path | None, specs: list[str]
+                       ) -> tuple[RunConfig, str | None]:
+    """The run config (and its path) of an evaluation: ``run_cfg`` if given, else that of the
+    first trained-model directory among ``specs`` (its ``resolved_config.yaml``:
+    :func:`agents.learning.loader.model_run_config`; the path is then the directory's)."""
+    if run_cfg is not None:
+        return resolve_run_config(run_cfg)
+    for spec in specs:
+        folder = Path(split_label(spec)[1])
+        if folder.is_dir() and (folder / "resolved_config.yaml").is_file():
+            from agents.learning.loader import model_run_config  # noqa: PLC0415
+
+            return model_run_config(folder), str(folder / "resolved_config.yaml")
+    raise ConfigError("--config is needed unless a policy is a trained-model directory "
+                      "(with resolved_config.yaml)")
+
+
 def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
-              path: str | None, keep_first: bool):
-    rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first)
+                      path: str | None, keep_first: bool, batched: bool | None = None):
+    rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first, batched)
     summary: dict[str, Any] = {"policy": policy_label(spec), "policy_spec": split_label(spec)[1],
                                "config": path, "n_episodes": episodes, "seed": seed,
                                "band": run_cfg.band, "fixed_x0": fixed_x0, "metrics": names}
@@ -137,20 +179,39 @@ def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, f
 # ---------------------------------------------------------------------------------- CLI
 
 
+def add_optional_config_and_out(p: argparse.ArgumentParser) -> None:
+    """``--config`` (optional: a trained-model directory brings its own) and ``--out``."""
+    p.add_argument("--config", default=None,
+                   help="run config YAML (default: a trained-model policy directory's own "
+                        "resolved_config.yaml)")
+    p.add_argument("--out", required=True, help="output folder")
+
+
+def add_batching(p: argparse.ArgumentParser) -> None:
+    """``--batched`` / ``--per-episode`` (default: batched for trained-model directories)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--batched", dest="batched", action="store_const", const=True, default=None,
+                   help="all episodes in one vector env, one batched predict per step")
+    g.add_argument("--per-episode", dest="batched", action="store_const", const=False,
+                   help="one episode at a time (the reference path)")
+
+
 def _add_evaluate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", default="analytic",
                    help="analytic | controller YAML | trained-model or residual-agent dir "
                         "(optionally LABEL=SPEC)")
-    add_config_and_out(p)
+    add_optional_config_and_out(p)
     p.add_argument("--episodes", type=int, default=20, help="number of seeded episodes")
     p.add_argument("--seed", type=int, default=0, help="master seed (SeedSequence)")
     p.add_argument("--fixed-x0", action="store_true",
                    help="start every episode at the run config's x0 (default: the env's draw)")
+    add_batching(p)
 
 
 @command("evaluate", "evaluate a policy on seeded episodes: episodes.csv and summary.json")(_add_evaluate)
 def _run_evaluate(args: argparse.Namespace) -> int:
-    s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0)
+    s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0,
+                 batched=args.batched)
     score = (f", normalized score {s['normalized_score']['mean']:.1f}"
              if "normalized_score" in s else "")
     print(f"{s['policy']}: IAE mean {s['iae']['mean']:.4g} rad s, settled by T_j "

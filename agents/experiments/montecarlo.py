@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import add_config_and_out, command
+from agents.cli import command
 from agents.experiments._io import write_json
 from agents.experiments.batch import run_batch
-from agents.experiments.evaluate import episode_seeds
+from agents.experiments.evaluate import add_optional_config_and_out, default_run_config, episode_seeds
 from agents.experiments.metrics import summarize
 from agents.experiments.plots import plot_montecarlo
 from agents.policy import policy_label
-from agents.run_config import RunConfig, make_env, resolve_run_config
+from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
 
 __all__ = ["montecarlo", "montecarlo_start_states", "load_x0_file", "NORM_RANGE", "ETA_RANGE"]
@@ -113,7 +113,7 @@ def _verdict(frac: float, n: int, n_div: int, T: float, band: float) -> str:
             f"for all t >= T_j = {T:g} s ({n_div} diverged)")
 
 
-def montecarlo(run_cfg: RunConfig | str | Path, n: int = 1000, seed: int = 0,
+def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int = 0,
                x0_file: str | Path | None = None, out: str | Path | None = None,
                band: float | None = None, policy_spec: str = "analytic",
                norm_range: tuple[float, float] = NORM_RANGE,
@@ -133,9 +133,12 @@ def montecarlo(run_cfg: RunConfig | str | Path, n: int = 1000, seed: int = 0,
     ``eta_hat0_source``, ``t_final``, ``policy``, ``config``, ``backend``. ``out`` also gets
     ``start_states.npy`` ((n, 2m): x0 then eta_hat0), ``timing.json`` (wall time, kept out of
     the summary so that it is deterministic), ``settling_vs_norm.png``, ``settling_hist.png``
-    and ``maxerr_vs_norm.png`` (max |e| over t >= T_j against ||x0||).
+    and ``maxerr_vs_norm.png`` (max |e| over t >= T_j against ||x0||). ``run_cfg`` None: a
+    trained-model ``policy_spec`` directory's own run config
+    (:func:`~agents.experiments.evaluate.default_run_config`); learned policies run batched
+    like the analytic one (one ``predict`` on all N observations per step).
     """
-    run_cfg, path = resolve_run_config(run_cfg)
+    run_cfg, path = default_run_config(run_cfg, [policy_spec])
     env1 = make_env(run_cfg)
     m, T = env1.order, env1.T
     band = run_cfg.band if band is None else float(band)
@@ -192,7 +195,7 @@ def montecarlo(run_cfg: RunConfig | str | Path, n: int = 1000, seed: int = 0,
 
 
 def _add_montecarlo(p: argparse.ArgumentParser) -> None:
-    add_config_and_out(p)
+    add_optional_config_and_out(p)
     p.add_argument("--n", type=int, default=1000, help="number of random start states")
     p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
     p.add_argument("--x0-file", default=None,

@@ -19,10 +19,11 @@ import numpy as np
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
 from agents.learning.residual import rescale_action
-from agents.run_config import RunConfig, make_controller, make_env
+from agents.paths import CONFIG_DIR
+from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
 
-__all__ = ["LearnedPolicy", "load_policy_dir"]
+__all__ = ["LearnedPolicy", "load_policy_dir", "model_run_config", "deterministic_actor"]
 
 
 class LearnedPolicy:
@@ -45,6 +46,7 @@ class LearnedPolicy:
         self.residual = bool(resolved["residual_agent"])
         self.keep = np.asarray(resolved["feature_indices"], dtype=np.int64)
         self.obs_dim = int(resolved["obs_dim"])
+        self._actor = deterministic_actor(model)
         if self.residual:
             r = resolved["residual_resolved"]
             self.scale = float(r["scale"])
@@ -99,7 +101,11 @@ class LearnedPolicy:
                 self.reset()
             ub, _ = self.base_policy.predict(raw, state=None, episode_start=es, deterministic=True)
             u_base = np.asarray(ub, dtype=np.float64).reshape(-1, 1)
-        a, _ = self.model.predict(self.features(obs2, u_base), deterministic=deterministic)
+        feat = self.features(obs2, u_base)
+        if deterministic:
+            a = self._actor(feat)
+        else:
+            a, _ = self.model.predict(feat, deterministic=False)
         a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
         if self.residual:
             u = (u_base + self.scale * a).astype(np.float32)
@@ -145,3 +151,57 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
             env = make_env(run, **eval_env_settings(resolved))
         base_policy = make_controller(run, env.unwrapped if hasattr(env, "unwrapped") else env)
     return LearnedPolicy(model, vecnormalize, resolved, base_policy)
+
+
+def deterministic_actor(model: Any):
+    """The deterministic action of an SB3 PPO/SAC/TD3 model, in float64: features (n, d) -> a (n, 1).
+
+    The same modules as ``model.predict(obs, deterministic=True)`` (PPO: the Gaussian's mean;
+    SAC: tanh of it; TD3: the actor, which ends in tanh), copied to float64. Float32 matrix
+    products round differently for a batch than for one row (about 1e-7 here), which the
+    action scale (thousands of rad/s^3) would carry into u; in float64 the batched and the
+    per-episode evaluation agree to rounding (1e-9), and the actions differ from SB3's float32
+    ``predict`` by its own rounding only.
+    """
+    import copy
+
+    import torch
+
+    policy = model.policy
+    if hasattr(policy, "action_net"):  # PPO / A2C
+        parts, squash = [policy.pi_features_extractor, policy.mlp_extractor.policy_net,
+                         policy.action_net], False
+    elif hasattr(policy.actor, "latent_pi"):  # SAC
+        parts, squash = [policy.actor.features_extractor, policy.actor.latent_pi, policy.actor.mu], True
+    else:  # TD3
+        parts, squash = [policy.actor.features_extractor, policy.actor.mu], False
+    net = torch.nn.Sequential(*[copy.deepcopy(m) for m in parts]).double().eval()
+    if squash:
+        net.append(torch.nn.Tanh())
+
+    def act(features: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return net(torch.as_tensor(np.asarray(features, dtype=np.float64))).numpy()
+
+    return act
+
+
+def model_run_config(path: str | Path) -> RunConfig:
+    """The run config a model directory was trained on, with its evaluation env settings.
+
+    From ``resolved_config.yaml``: the run config's env (and ``env_id``) plus the train
+    config's evaluation settings (:func:`~agents.learning.envs.eval_env_settings`: the
+    ``env_overrides`` without ``t_final``, then ``eval_env_overrides``), its ``x0``, ``band``
+    and ``seed``; the controller is the residual agent's base controller, else the run
+    config's (when its YAML is still there).
+    """
+    path = Path(path)
+    resolved = load_yaml(path / "resolved_config.yaml")
+    run = resolved["run_config_resolved"]
+    controller = resolved.get("controller_resolved")
+    if controller is None and Path(resolved.get("run_config", "")).is_file():
+        controller = controller_dict(load_run_config(resolved["run_config"]), resolved.get("controller"))
+    return RunConfig(env={**run["env"], **eval_env_settings(resolved)}, env_id=run.get("env_id"),
+                     controller=controller if controller is not None else "controller/paper.yaml",
+                     x0=run.get("x0"), seed=int(run.get("seed", 0)), band=float(run["band"]),
+                     description=f"evaluation settings of {path}", base_dir=str(CONFIG_DIR))

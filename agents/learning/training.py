@@ -46,6 +46,7 @@ import argparse
 import json
 import math
 import platform
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -55,7 +56,7 @@ import gymnasium as gym
 
 from agents.cli import command
 from agents.learning.config import ALGOS, load_train_config, train_run_config
-from agents.learning.envs import FixedSeedCycle, build_env, feature_names
+from agents.learning.envs import build_env, feature_names
 from agents.learning.model import check_zero_initial_action, hyperparams, make_model
 from agents.run_config import controller_dict
 from predef_env.config import ConfigError, dump_yaml
@@ -103,14 +104,13 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.learning.callbacks import ActorFreezeCallback, SaveVecNormalizeOnBest
     from agents.learning.checkpoints import latest_checkpoint, restore_eval_log, resume_model
     from agents.learning.model import algo_class
+    from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
 
     cfg = load_train_config(algo, config_path, overrides)
     if run_config is not None:
@@ -131,16 +131,19 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     norm = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0,
             **cfg["normalize"]}
     ckpt = latest_checkpoint(out) if resume else None
-    venv = make_vec_env(lambda: build_env(cfg, residual), n_envs=n_envs, seed=seed,
-                        monitor_dir=str(out / "monitor"), vec_env_cls=DummyVecEnv,
-                        monitor_kwargs={"override_existing": ckpt is None})
+    (out / "monitor").mkdir(exist_ok=True)  # VecMonitor: one CSV per (resumed) segment
+    monitor = out / "monitor" / ("train" if ckpt is None else f"train_from_{ckpt.steps}")
+    venv = build_vec_env(cfg, residual, n_envs, monitor_file=str(monitor))
+    venv.seed(seed)  # row i gets seed + i (as make_vec_env)
     venv = VecNormalize(venv, gamma=gamma, **norm)
 
     ev = cfg["eval"]
     eval_seeds = list(ev.get("seeds") or [100_000 + i for i in range(int(ev.get("n_episodes", 3)))])
     n_eval = int(ev.get("n_episodes", len(eval_seeds)))
-    eval_env = DummyVecEnv([lambda: Monitor(FixedSeedCycle(build_env(cfg, residual, evaluation=True),
-                                                           eval_seeds))])
+    # One row per evaluation episode, stepped together (one batched predict per step); row i
+    # plays held-out seed i at every evaluation.
+    eval_env = VecFixedSeeds(build_vec_env(cfg, residual, n_eval, evaluation=True),
+                             [eval_seeds[i % len(eval_seeds)] for i in range(n_eval)])
     eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False,
                             clip_obs=norm["clip_obs"], gamma=gamma)
 
@@ -174,13 +177,20 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     if warmup > 0:
         callbacks.append(ActorFreezeCallback(warmup))
 
-    resolved = _resolved(cfg, residual, timesteps, seed, venv, eval_seeds, n_eval, hp)
+    resolved = _resolved(cfg, residual, timesteps, seed, build_env(cfg, residual), eval_seeds,
+                         n_eval, hp)
     dump_yaml(resolved, out / "resolved_config.yaml")
     bar = bool(progress_bar) and _progress_bar_available()
     t0 = time.perf_counter()
-    model.learn(total_timesteps=max(timesteps - model.num_timesteps, 0),
-                callback=CallbackList(callbacks), progress_bar=bar, reset_num_timesteps=ckpt is None,
-                tb_log_name=f"{algo}{'_residual' if residual else ''}_s{seed}")
+    try:
+        model.learn(total_timesteps=max(timesteps - model.num_timesteps, 0),
+                    callback=CallbackList(callbacks), progress_bar=bar, reset_num_timesteps=ckpt is None,
+                    tb_log_name=f"{algo}{'_residual' if residual else ''}_s{seed}")
+    except KeyboardInterrupt:  # Ctrl-C: keep what was learned, say where, stop
+        where = save_interrupted(model, out)
+        print(f"\ninterrupted at {model.num_timesteps} env steps; last checkpoint saved to {where}",
+              file=sys.stderr, flush=True)
+        raise
     wall = time.perf_counter() - t0
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
@@ -197,14 +207,36 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     return summary
 
 
-def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int, venv: Any,
+def save_interrupted(model: Any, out: Path) -> Path:
+    """Save ``model`` (and its VecNormalize statistics, replay buffer) as the newest checkpoint.
+
+    Named as CheckpointCallback names its files, so a resumed run
+    (:func:`agents.learning.checkpoints.latest_checkpoint`) starts from it. Returns the model file.
+    """
+    from agents.learning.checkpoints import PREFIX
+
+    folder = Path(out) / "checkpoints"
+    folder.mkdir(parents=True, exist_ok=True)
+    steps = int(model.num_timesteps)
+    path = folder / f"{PREFIX}_{steps}_steps.zip"
+    model.save(path)
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        vn.save(str(folder / f"{PREFIX}_vecnormalize_{steps}_steps.pkl"))
+    if getattr(model, "replay_buffer", None) is not None:
+        model.save_replay_buffer(folder / f"{PREFIX}_replay_buffer_{steps}_steps.pkl")
+    return path
+
+
+def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int, env0: Any,
               eval_seeds: list[int], n_eval: int, hp: Mapping[str, Any]) -> dict[str, Any]:
-    """Everything needed to rebuild the agent's inputs and outputs (see load_policy_dir)."""
+    """Everything needed to rebuild the agent's inputs and outputs (see load_policy_dir);
+    ``env0`` is one wrapped env of the training stack (:func:`build_env`, the same wrappers
+    per env as the vector stack)."""
     import stable_baselines3
     import torch
 
 
-    env0 = venv.venv.envs[0]
     base = env0.unwrapped
     names, keep = feature_names(cfg, base, residual)
     run = train_run_config(cfg)
@@ -214,7 +246,7 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
         "hyperparams_resolved": {k: (v if not isinstance(v, Mapping) else dict(v))
                                  for k, v in hp.items()},
         "env_resolved": base.resolved_config(), "run_config_resolved": {
-            "env": dict(run.env), "x0": run.x0, "band": run.band, "seed": run.seed},
+            "env": dict(run.env), "env_id": run.env_id, "x0": run.x0, "band": run.band, "seed": run.seed},
         "obs_dim": int(base.observation_space.shape[0]), "features": names,
         "feature_indices": keep, "eval_seeds": eval_seeds,
         "eval_episodes": n_eval,
@@ -265,10 +297,13 @@ def _add_train(p: argparse.ArgumentParser) -> None:
 
 @command("train", "train a PPO/SAC/TD3 agent (from scratch or residual) with Stable-Baselines3")(_add_train)
 def _run_train(args: argparse.Namespace) -> int:
-    summary = train(args.algo, residual=args.residual, config_path=args.config,
-                    timesteps=args.timesteps, seed=args.seed, out=args.out,
-                    run_config=args.run_config, controller=args.controller,
-                    env_overrides=_parse_kv(args.env, "--env"), overrides=_parse_kv(args.set, "--set"),
-                    progress_bar=not args.no_progress_bar, verbose=args.verbose)
+    try:
+        summary = train(args.algo, residual=args.residual, config_path=args.config,
+                        timesteps=args.timesteps, seed=args.seed, out=args.out,
+                        run_config=args.run_config, controller=args.controller,
+                        env_overrides=_parse_kv(args.env, "--env"), overrides=_parse_kv(args.set, "--set"),
+                        progress_bar=not args.no_progress_bar, verbose=args.verbose)
+    except KeyboardInterrupt:  # train() saved the last checkpoint and said where
+        return 130
     print(json.dumps(summary, indent=2))
     return 0

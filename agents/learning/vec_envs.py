@@ -1,0 +1,218 @@
+"""The training stack on the batched vector env: SB3 ``VecEnvWrapper`` versions of the agent's wrappers.
+
+:func:`build_vec_env` is :func:`agents.learning.envs.build_env` for ``n`` sub-environments at
+once: one :class:`~predef_env.vector.QuantizedElectromechVectorEnv` (raw observations, u in
+rad/s^3) presented to Stable-Baselines3 by :class:`~predef_env.sb3.SB3VecEnvAdapter`, then
+
+    VecResidualAction(base, scale)   [--residual]     a in [-1, 1]: u = u_base + scale a
+    or VecRescaleAction(u_limit)     [from scratch]   a in [-1, 1]: u = u_limit a
+    -> VecSelectObservation(keep)                     drops the ``obs_exclude`` entries
+    -> VecMonitor                                     episode returns and lengths
+
+The wrappers do per batch what :class:`~agents.learning.residual.ResidualActionWrapper`,
+:func:`~agents.learning.residual.make_rescaled_env` and
+:class:`~agents.learning.envs.SelectObservation` do per env: the residual base controller is
+called once per step on the (N, obs_dim) raw observation (its batched ``predict``), and the
+rows whose episode has just ended (the adapter resets them in the same step) are flagged
+through ``episode_start``, so each row's controller state (eta_hat) starts afresh, as
+``base_policy.reset`` does for a single env. :class:`VecFixedSeeds` resets an evaluation
+env with the same held-out seeds every time (:class:`~agents.learning.envs.FixedSeedCycle`
+for a batch: row i plays seed i). SB3 is imported at the top; reach this module lazily.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
+
+from agents.learning.config import train_run_config
+from agents.learning.envs import base_controller, eval_env_settings, feature_names
+from agents.learning.residual import rescale_action
+from agents.run_config import env_settings, make_env
+from predef_env import QuantizedElectromechVectorEnv
+from predef_env.sb3 import SB3VecEnvAdapter
+
+__all__ = ["VecSelectObservation", "VecRescaleAction", "VecResidualAction", "VecFixedSeeds",
+           "build_vec_env"]
+
+
+def _bound(space: spaces.Box) -> float:
+    return float(np.max(np.abs(np.concatenate([space.low, space.high]))))
+
+
+class VecSelectObservation(VecEnvWrapper):
+    """Keep the observation entries ``keep`` (also of ``infos[i]["terminal_observation"]``)."""
+
+    def __init__(self, venv: VecEnv, keep: Sequence[int]):
+        self.keep = np.asarray(keep, dtype=np.int64)
+        space = venv.observation_space
+        super().__init__(venv, observation_space=spaces.Box(space.low[self.keep],
+                                                            space.high[self.keep],
+                                                            dtype=space.dtype))
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()[:, self.keep]
+
+    def step_wait(self):
+        obs, reward, done, infos = self.venv.step_wait()
+        for i in np.flatnonzero(done).tolist():
+            infos[i]["terminal_observation"] = infos[i]["terminal_observation"][self.keep]
+        return obs[:, self.keep], reward, done, infos
+
+
+class VecRescaleAction(VecEnvWrapper):
+    """a in [-1, 1] -> u = u_limit a (rad/s^3, clipped): :func:`make_rescaled_env` per batch.
+
+    ``u_limit`` None is the environment's bound; a larger one is capped at it.
+    """
+
+    def __init__(self, venv: VecEnv, u_limit: float | None = None):
+        bound = _bound(venv.action_space)
+        self.u_limit = bound if u_limit is None else float(min(u_limit, bound))
+        if not self.u_limit > 0:
+            raise ValueError(f"u_limit must be > 0 (rad/s^3), got {u_limit!r}")
+        shape = venv.action_space.shape
+        super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, shape, np.float32))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async(rescale_action(np.asarray(actions, dtype=np.float32), self.u_limit))
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+
+class VecResidualAction(VecEnvWrapper):
+    """u = u_base + scale a on top of a batched ``base_policy``; the agent acts in [-1, 1].
+
+    Args:
+        venv: an SB3 VecEnv of the raw environment (raw observations, u in rad/s^3).
+        base_policy: a :class:`~agents.policy.Policy` with a batched ``predict`` and
+            ``episode_start`` row resets (every controller of :mod:`agents.control`).
+        scale: residual authority, rad/s^3 (> 0).
+        include_base_action_in_obs: append ``clip(u_base, -u_max, u_max) / base_obs_scale``;
+            the terminal observation of an ended row gets its entry from a copy of the base
+            policy (its own state stays that of the running episodes).
+        base_obs_scale: divisor of the appended base action, rad/s^3.
+    """
+
+    def __init__(self, venv: VecEnv, base_policy: Any, scale: float, base_obs_scale: float,
+                 include_base_action_in_obs: bool = False):
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"scale must be finite and > 0 (rad/s^3), got {scale!r}")
+        self.base_policy = base_policy
+        self.scale = float(scale)
+        self.include_base_action_in_obs = bool(include_base_action_in_obs)
+        self.base_obs_scale = float(base_obs_scale)
+        self.u_max = _bound(venv.action_space)
+        obs_space = venv.observation_space
+        if self.include_base_action_in_obs:
+            b = np.float32(self.u_max / self.base_obs_scale)
+            obs_space = spaces.Box(np.append(obs_space.low, -b).astype(np.float32),
+                                   np.append(obs_space.high, b).astype(np.float32), dtype=np.float32)
+        super().__init__(venv, observation_space=obs_space,
+                         action_space=spaces.Box(-1.0, 1.0, venv.action_space.shape, np.float32))
+        self._obs: np.ndarray | None = None
+        self._u_base: np.ndarray | None = None
+        self._starts: np.ndarray | None = None
+
+    def _base_action(self, obs: np.ndarray, starts: np.ndarray | None, policy: Any = None):
+        policy = self.base_policy if policy is None else policy
+        u, _ = policy.predict(obs, state=None, episode_start=starts, deterministic=True)
+        return np.asarray(u, dtype=np.float64).reshape(self.num_envs, -1)
+
+    def _extra(self, u_base: np.ndarray) -> np.ndarray:
+        return (np.clip(u_base, -self.u_max, self.u_max) / self.base_obs_scale).astype(np.float32)
+
+    def _observe(self, obs: np.ndarray, starts: np.ndarray | None) -> np.ndarray:
+        """Remember the raw observations; return what the agent sees."""
+        self._obs, self._u_base, self._starts = obs, None, starts
+        if not self.include_base_action_in_obs:
+            return obs
+        self._u_base = self._base_action(obs, starts)
+        self._starts = None
+        return np.concatenate([obs, self._extra(self._u_base)], axis=1)
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        if hasattr(self.base_policy, "reset"):
+            self.base_policy.reset()
+        return self._observe(obs, None)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
+        u_base = self._u_base if self._u_base is not None else self._base_action(self._obs,
+                                                                                 self._starts)
+        self.venv.step_async(u_base + self.scale * a)
+
+    def step_wait(self):
+        obs, reward, done, infos = self.venv.step_wait()
+        rows = np.flatnonzero(done)
+        if self.include_base_action_in_obs and rows.size:
+            final = obs.copy()  # terminal observations of the ended rows, the others as they are
+            for i in rows.tolist():
+                final[i] = infos[i]["terminal_observation"]
+            u_final = self._base_action(final, None, copy.deepcopy(self.base_policy))
+            for i in rows.tolist():
+                infos[i]["terminal_observation"] = np.append(final[i], self._extra(u_final[i]))
+        return self._observe(obs, done.copy() if rows.size else None), reward, done, infos
+
+
+class VecFixedSeeds(VecEnvWrapper):
+    """Every ``reset()`` reseeds row i with ``seeds[i]``: the same held-out episodes each time."""
+
+    def __init__(self, venv: VecEnv, seeds: Sequence[int]):
+        super().__init__(venv)
+        if len(seeds) != venv.num_envs:
+            raise ValueError(f"need one seed per sub-environment ({venv.num_envs}), got {len(seeds)}")
+        self.seeds = [int(s) for s in seeds]
+
+    def reset(self) -> np.ndarray:
+        # SB3's VecEnv.seed(s) gives row i the seed s + i; rows with other seeds get theirs
+        # through the adapter's per-row seed list.
+        self.venv.seed(self.seeds[0])
+        if any(s != self.seeds[0] + i for i, s in enumerate(self.seeds)):
+            self.unwrapped._seeds = list(self.seeds)
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+
+def vector_env(cfg: Mapping[str, Any], n: int, evaluation: bool = False) -> SB3VecEnvAdapter:
+    """The raw environment of ``cfg`` (training or evaluation settings) as an SB3 VecEnv of n."""
+    run = train_run_config(cfg)
+    overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
+    settings = {**env_settings(run), **overrides, "normalize_obs": False}
+    return SB3VecEnvAdapter(QuantizedElectromechVectorEnv(int(n), **settings), info_keys=())
+
+
+def build_vec_env(cfg: Mapping[str, Any], residual: bool, n: int, evaluation: bool = False,
+                  monitor_file: str | None = None) -> VecEnv:
+    """The wrapped training (or evaluation) VecEnv of ``n`` rows (see module docstring)."""
+    run = train_run_config(cfg)
+    overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
+    template = make_env(run, **overrides, normalize_obs=False)  # spaces, controller matching
+    venv: VecEnv = vector_env(cfg, n, evaluation)
+    if residual:
+        r = cfg["residual"]
+        scale = r.get("base_obs_scale")
+        if scale is None:
+            scale = getattr(getattr(template.config, "reward", None), "effort_scale", 1e3)
+        venv = VecResidualAction(venv, base_controller(cfg, template), float(r.get("scale", 1e3)),
+                                 float(scale), bool(r.get("include_base_action_in_obs", False)))
+    else:
+        venv = VecRescaleAction(venv, cfg["scratch"].get("u_limit"))
+    _, keep = feature_names(cfg, template, residual)
+    if len(keep) != venv.observation_space.shape[0]:
+        venv = VecSelectObservation(venv, keep)
+    return VecMonitor(venv, filename=monitor_file)
