@@ -30,6 +30,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from agents.control.task_adapter import ZeroVoltagePolicy
+from agents.paths import resolve_config
 from agents.run_config import RunConfig, load_run_config, make_controller
 from predef_env.config import ConfigError, load_yaml
 
@@ -109,8 +110,7 @@ def load_policy(spec: str, run_cfg: RunConfig, env: Any) -> Any:
                 f"available ({exc})") from exc
         return load_policy_dir(path, env)
     if path.suffix in (".yaml", ".yml"):
-        if not path.is_file():
-            raise ConfigError(f"policy {spec!r}: controller config file not found")
+        path = resolve_config(path, "controller", what=f"policy {spec!r}: controller config")
         data = load_yaml(path)
         if "controller" in data and ("env" in data or "controller_overrides" in data):
             # a run config: use its controller (and overrides) on the evaluated environment

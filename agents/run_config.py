@@ -20,7 +20,9 @@ from typing import Any
 from agents.control.kinds import build_controller
 from agents.control.task_adapter import adapt_to_env
 from predef_env import QuantizedElectromechEnv
+from agents.paths import resolve_config
 from predef_env.config import ConfigError, check_positive, from_dict, load_yaml
+from predef_env.env import check_horizon
 
 __all__ = ["RunConfig", "load_run_config", "resolve_run_config", "make_env", "controller_dict",
            "make_controller", "env_settings"]
@@ -61,11 +63,22 @@ class RunConfig:
 
 
 def load_run_config(path: str | Path) -> RunConfig:
-    """Read and validate a run config YAML."""
-    path = Path(path)
+    """Read and validate a run config: a YAML path or a shipped name (``tuned``).
+
+    The environment it describes is built once here, so a bad env setting or a T_j beyond
+    ``t_final`` is a ConfigError naming the file before anything runs.
+    """
+    path = resolve_config(path, "run", what="run config")
     data = load_yaml(path)
-    data.setdefault("base_dir", str(path.resolve().parent))
-    return from_dict(RunConfig, data, f"run config {path}")
+    data.setdefault("base_dir", str(path.parent))
+    cfg = from_dict(RunConfig, data, f"run config {path}")
+    try:
+        env = make_env(cfg)
+        check_horizon(env.config)
+    except ConfigError as exc:
+        raise ConfigError(f"run config {path}: env: {exc}") from None
+    env.close()
+    return cfg
 
 
 def env_settings(cfg: RunConfig) -> dict[str, Any]:
@@ -95,11 +108,7 @@ def controller_dict(cfg: RunConfig, spec: Any = None) -> dict[str, Any]:
     """The controller config mapping of a run config, with overrides applied."""
     spec = cfg.controller if spec is None else spec
     if isinstance(spec, (str, Path)):
-        path = Path(spec)
-        if not path.is_absolute():
-            candidate = Path(cfg.base_dir) / path
-            path = candidate if candidate.exists() else path
-        data = load_yaml(path)
+        data = load_yaml(resolve_config(spec, "controller", cfg.base_dir, what="controller"))
     elif isinstance(spec, Mapping):
         data = dict(spec)
     else:

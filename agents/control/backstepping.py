@@ -101,7 +101,7 @@ class PredefinedTimeBackstepping:
     # --- construction ------------------------------------------------------------------
     @classmethod
     def from_config(cls, path: str | Path) -> PredefinedTimeBackstepping:
-        """Controller from a YAML file (e.g. configs/controller/paper.yaml)."""
+        """Controller from a YAML file or a shipped name (``"tuned"``, from any directory)."""
         return cls(BacksteppingConfig.from_yaml(path))
 
     @classmethod

@@ -145,8 +145,10 @@ class BacksteppingConfig:
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> BacksteppingConfig:
-        """Load a YAML controller config (see configs/controller/paper.yaml)."""
-        return cls.from_dict(load_yaml(path))
+        """Load a YAML controller config: a path or a shipped name (``tuned``, ``paper``)."""
+        from agents.paths import resolve_config
+
+        return cls.from_dict(load_yaml(resolve_config(path, "controller", what="controller config")))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping with the YAML key names (``lambda``), round-trips via from_dict."""

@@ -136,8 +136,9 @@ class ClassicalBackstepping(PredefinedTimeBackstepping):
 
     @classmethod
     def from_config(cls, path: Any) -> ClassicalBackstepping:
+        from agents.paths import resolve_config
         from predef_env.config import load_yaml
 
-        data = load_yaml(path)
+        data = load_yaml(resolve_config(path, "controller", what="controller config"))
         data.pop("kind", None)
         return cls.from_dict(data)
