@@ -35,6 +35,11 @@ Episode end            truncated when t reaches ``t_final`` (default 40 s; the r
                        A ``step`` after the episode ended (terminated or truncated) raises
                        ``gymnasium.error.ResetNeeded`` until ``reset``; the vector env
                        resets ended rows itself (autoreset) and is not affected.
+Rendering              ``render_mode`` None, ``"rgb_array"`` (``render()`` returns a uint8
+                       (400, 640, 3) frame: link at x1 over a ghost at y_r, strip charts of
+                       e and of u vs Q(u); :mod:`predef_env.rendering`) or ``"human"`` (that
+                       frame in a window at ``metadata["render_fps"]`` = 1/dt). Never changes
+                       a trajectory. Needs ``pip install -e ".[render]"`` (pygame).
 =====================  ===================================================================
 
 Observation entries (raw units; default scale used by ``normalize_obs``):
