@@ -23,6 +23,10 @@ process:
   env-steps/s on our env and on Pendulum-v1 (one env; and 8 envs: our vector env through
   ``SB3VecEnvAdapter`` against a DummyVecEnv of Pendulum-v1), and the share of training time
   spent inside the environment's step/reset;
+* the randomised task (``--randomised-only`` prints just this ratio; issue 11 target >= 20x
+  Pendulum-v1): our vector env at N = 1024 with parameter randomisation (+-20 %), measurement
+  noise, a random reference and the load disturbance with a random phase, in 200-step
+  episodes (``max_episode_steps=200``), so that every sub-environment resets every 200 steps;
 * the RL ids (``--rl-only`` prints just these): env-steps/s of each with random actions in
   [-1, 1] (resets included), single env and vector env at N = 1024;
 * rendering (``--render-only`` prints just this table): ``rgb_array`` frames/s of
@@ -264,6 +268,42 @@ def controller_rates(repeats: int, window_s: float) -> list[tuple[str, int, floa
     return rows
 
 
+# The randomised task of issue 11 (the vector env's array paths for every random draw).
+RANDOMISED_TASK = dict(param_randomization=0.2, measurement_noise=[1e-3, 1e-2, 0.0],
+                       reference="random", max_episode_steps=200,
+                       load_disturbance={"bias": 0.5, "amplitude": 1.0, "omega": 2.0,
+                                         "random_phase": True})
+RANDOMISED_ROW = ("ours, vector env, randomised task (parameters +-20 %, noise, random reference, "
+                  "disturbance with random phase; 200-step episodes)")
+
+
+def randomised_task_rate(repeats: int, window_s: float, n: int = 1024) -> float:
+    """Env-steps/s of the vector env on :data:`RANDOMISED_TASK`, resets included.
+
+    Every sub-environment truncates at step 200 and is reset on the next step (NEXT_STEP
+    autoreset), so any 200 consecutive ``step`` calls hold exactly one reset of every
+    sub-environment: each timed window is a whole number of such blocks (about
+    ``window_s``), and the best of ``repeats`` windows is taken as elsewhere.
+    """
+    envs = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
+                        **RANDOMISED_TASK)
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [rng.uniform(-50.0, 50.0, (n, 1)).astype(np.float32) for _ in range(8)]
+    steps = RANDOMISED_TASK["max_episode_steps"]
+
+    def block() -> float:
+        t0 = time.perf_counter()
+        for i in range(steps):
+            envs.step(acts[i & 7])
+        return time.perf_counter() - t0
+
+    blocks = max(1, round(window_s / block()))  # the first block is the warm-up
+    best = max(n * steps * blocks / sum(block() for _ in range(blocks)) for _ in range(repeats))
+    envs.close()
+    return best
+
+
 def rl_rows(repeats: int, window_s: float) -> list[tuple[str, int, float, str]]:
     """Env-steps/s of the RL ids: single env (gymnasium.make) and vector env at N = 1024.
 
@@ -295,7 +335,7 @@ def kernel_rates(n: int, repeats: int, window_s: float) -> list[tuple[str, int, 
 
     def advance(k: int) -> None:
         for _ in range(k):
-            env._integrator.advance(x, q)
+            env.integrator.advance(x, q)
 
     def quantize(k: int) -> None:
         for i in range(k):
@@ -344,7 +384,8 @@ The vector env has two backends with the same results: `arrays` (the batched ker
 fixed cost of the array operations dominates. Vector env-steps/s count N env-steps per
 `step()` call; "time per call" is the wall time of
 one `step()` (or one `control_law`) call. Default settings: 4000-step episodes, so the
-timed vector windows contain no resets. The machine has 2 cores and other processes were
+timed vector windows contain no resets, except the randomised task's (200-step episodes;
+each of its windows holds whole episodes). The machine has 2 cores and other processes were
 running (load average below); the best window is the least disturbed one, and the numbers
 move by tens of percent between runs.
 
@@ -369,6 +410,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="only the rendering frames/s table (printed)")
     parser.add_argument("--rl-only", action="store_true",
                         help="only the RL ids' env-steps/s against Pendulum-v1 (printed)")
+    parser.add_argument("--randomised-only", action="store_true",
+                        help="only the randomised task's ratio against Pendulum-v1 (printed)")
     args = parser.parse_args(argv)
     quick = args.quick
     warnings.filterwarnings("ignore")
@@ -377,6 +420,13 @@ def main(argv: list[str] | None = None) -> None:
     print(lines[0], flush=True)
     if args.render_only:
         print("\n".join(render_lines(repeats, window)))
+        return
+    if args.randomised_only:
+        pend = single_env_rate(gym.make("Pendulum-v1"), repeats, window)
+        rate = randomised_task_rate(repeats, window)
+        print(f"| benchmark | N | env-steps/s | ratio vs Pendulum-v1 ({pend:,.0f}) |\n"
+              f"|---|---:|---:|---:|\n| {RANDOMISED_ROW} | 1024 | {rate:,.0f} | "
+              f"{rate / pend:.2f} |\n\nLoad average at the end: {_load()}.")
         return
     if args.rl_only:
         pend = single_env_rate(gym.make("Pendulum-v1"), repeats, window)
@@ -411,6 +461,7 @@ def main(argv: list[str] | None = None) -> None:
                                           "random_phase": True})
     rows.append(("ours, vector env, random reference + measurement noise + disturbance", 1024,
                  vector_env_rate(envs, repeats, window), "env-steps/s"))
+    rows.append((RANDOMISED_ROW, 1024, randomised_task_rate(repeats, window), "env-steps/s"))
     rows += rl_rows(repeats, window)
     rows += kernel_rates(4096, repeats, window)
     envs.close()
@@ -461,6 +512,7 @@ def main(argv: list[str] | None = None) -> None:
     single = rows[1][2] / pend
     vec4096 = next(r for w, n, r, _ in rows if w.startswith("ours, vector env (make_vec") and n == 4096)
     ctrl = [1e6 / r for w, n, r, _ in rows if w.startswith("controller") and n == 1]
+    randomised = next(r for w, _, r, _ in rows if w == RANDOMISED_ROW) / pend
     step_s = 4096 / vec4096
     kern_s = sum(4096 / r for w, n, r, _ in rows if w.startswith("  of which"))
     lines += ["", "Targets (issue 6): single env >= 0.3x Pendulum-v1: "
@@ -468,6 +520,8 @@ def main(argv: list[str] | None = None) -> None:
               f">= 1e6 env-steps/s: {vec4096:.3g} ({'met' if vec4096 >= 1e6 else 'NOT met'})"
               + (f"; control_law <= 50 us per call: {ctrl[0]:.1f} us "
                  f"({'met' if ctrl[0] <= 50 else 'NOT met'})" if ctrl else "") + ".",
+              "", "Target (issue 11): the randomised task at N = 1024 >= 20x Pendulum-v1: "
+              f"{randomised:.1f}x ({'met' if randomised >= 20 else 'NOT met'}).",
               "", f"At N = 4096 the two batched kernels (advance + Quantizer.batch, timed alone) "
               f"take {1e3 * kern_s:.2f} ms of the {1e3 * step_s:.2f} ms vector step "
               f"({100 * kern_s / step_s:.0f}%).",

@@ -149,6 +149,6 @@ class SB3VecEnvAdapter(VecEnv):
         """The vector env's frames (its ``render()``; SB3's ``render`` tiles them)."""
         if self.render_mode != "rgb_array":
             warnings.warn(f"The render mode is {self.render_mode}, but get_images needs "
-                          "'rgb_array' (pass render_mode='rgb_array' to the vector env)")
+                          "'rgb_array' (pass render_mode='rgb_array' to the vector env)", stacklevel=2)
             return [None for _ in range(self.num_envs)]
         return list(self.venv.render())

@@ -182,7 +182,8 @@ def test_int_seed_x0_options_and_reset_mask(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_disabled_mode_requires_reset_mask(backend):
-    vec = QuantizedElectromechVectorEnv(2, t_final=0.02, predefined_time=0.02, autoreset_mode="disabled", backend=backend)
+    vec = QuantizedElectromechVectorEnv(2, t_final=0.02, predefined_time=0.02,
+                                        autoreset_mode="disabled", backend=backend)
     vec.reset(seed=0)
     vec.step(np.zeros((2, 1)))
     _, _, _, trunc, _ = vec.step(np.zeros((2, 1)))
@@ -327,3 +328,186 @@ def test_sb3_adapter_ppo_smoke_with_vecnormalize():
     model.learn(256)
     assert model.num_timesteps >= 256
     assert venv.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+
+
+# --- array paths of the randomised task --------------------------------------------------
+
+RANDOMISED = dict(reference="random", param_randomization=0.3,
+                  measurement_noise=[1e-3, 1e-2, 0.0],
+                  load_disturbance={"bias": 0.5, "amplitude": 1.0, "omega": 2.0,
+                                    "random_phase": True})
+
+
+@pytest.mark.parametrize("scale", [1e-4, 0.05, 0.5, 2.0, 8.0, 60.0])
+def test_expm_batch_matches_scipy(scale):
+    from scipy.linalg import expm
+
+    from predef_env.dynamics import expm_batch
+
+    rng = np.random.default_rng(int(scale * 1e4))
+    X = rng.normal(size=(40, 6, 6)) * scale / 6
+    X[::3] = np.triu(X[::3])  # and some defective-looking triangular ones
+    got = expm_batch(X)
+    for g, x in zip(got, X):
+        want = expm(x)
+        assert np.abs(g - want).max() <= 1e-12 * np.abs(want).max()
+    assert expm_batch(X[:0]).shape == (0, 6, 6)
+
+
+@pytest.mark.parametrize("preset", ["paper", "dawson1994"])
+def test_batched_etd_matrices_match_single(preset):
+    from predef_env.dynamics import etd_matrices, etd_matrices_batch
+    from predef_env.plant import PRESETS, ElectromechanicalPlant
+
+    rng = np.random.default_rng(0)
+    params = PRESETS[preset].scaled(rng.uniform(0.5, 1.5, (16, 10)))
+    h = rng.uniform(1e-3, 1e-2, 16)
+    A = np.stack([ElectromechanicalPlant(PRESETS[preset].scaled(f)).A
+                  for f in rng.uniform(0.5, 1.5, (16, 10))])
+    A[:8] = [ElectromechanicalPlant(PRESETS[preset]).A] * 8
+    got = etd_matrices_batch(A, h)
+    for i in range(16):
+        want = etd_matrices(A[i], h[i])
+        for key, value in want.items():
+            np.testing.assert_allclose(got[key][i], value, rtol=0,
+                                       atol=1e-12 * np.abs(value).max(), err_msg=key)
+    assert params.M.shape == (16,)
+
+
+@pytest.mark.parametrize("method", ["etdrk4", "rk4"])
+@pytest.mark.parametrize("preset", ["paper", "dawson1994"])
+def test_per_row_integrator_matches_each_plants_integrator(preset, method):
+    """One plant per row (ragged sub-step counts) = each plant's own HeldInputIntegrator."""
+    from predef_env.dynamics import HeldInputIntegrator, PerRowIntegrator
+    from predef_env.plant import PRESETS, ElectromechanicalPlant
+
+    rng = np.random.default_rng(1)
+    n = 40
+    factors = rng.uniform(0.6, 1.4, (n, 10))
+    rows = PerRowIntegrator(n, 0.01, None, method)
+    rows.set_plants(np.arange(n), PRESETS[preset].scaled(factors))
+    singles = [HeldInputIntegrator(ElectromechanicalPlant(PRESETS[preset].scaled(f)), 0.01,
+                                   None, method) for f in factors]
+    np.testing.assert_array_equal(rows.substeps, [s.substeps for s in singles])
+    if preset == "paper":
+        assert len(set(rows.substeps.tolist())) > 1  # ragged: rows with an extra sub-step
+    x = rng.uniform(-1.0, 1.0, (n, 3))
+    q, d = rng.uniform(-50.0, 50.0, n), rng.uniform(-1.0, 1.0, n)
+    for dist in (None, d):
+        got = rows.advance(x, q, dist)
+        want = [s.advance_one(list(xi), qi, 0.0 if dist is None else di)
+                for s, xi, qi, di in zip(singles, x.tolist(), q.tolist(), d.tolist())]
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    # New plants for some rows only: the others keep theirs.
+    rows.set_plants(np.array([0, 5]), PRESETS[preset].scaled(np.ones((2, 10))))
+    nominal = HeldInputIntegrator(ElectromechanicalPlant(PRESETS[preset]), 0.01, None, method)
+    got = rows.advance(x, q)
+    np.testing.assert_allclose(got[[0, 5]], [nominal.advance_one(list(x[i]), q[i]) for i in (0, 5)],
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got[1], singles[1].advance_one(list(x[1]), q[1]), rtol=1e-12,
+                               atol=1e-12)
+
+
+def test_multisine_rows_match_multisine_references():
+    from predef_env.reference import MultiSineReference, MultiSineRows, RandomSmoothReference
+
+    ref = RandomSmoothReference(n_components=4)
+    rng = np.random.default_rng(3)
+    a, w, ph = (np.array(v) for v in zip(*[ref.draw(rng) for _ in range(30)]))
+    rows = MultiSineRows(30, 4, 3)
+    rows.set_rows(np.arange(30), a, w, ph)
+    t = rng.uniform(0.0, 40.0, 30)
+    got = rows.derivatives(t)
+    assert got.shape == (4, 30)
+    for i in range(30):
+        want = MultiSineReference(a[i].tolist(), w[i].tolist(), ph[i].tolist()).derivatives(t[i], 3)
+        np.testing.assert_allclose(got[:, i], want, rtol=1e-14, atol=1e-14)
+    sub = np.array([2, 17])
+    np.testing.assert_array_equal(rows.derivatives(t[sub], sub), got[:, sub])
+
+
+def test_randomised_reset_equals_single_env_draws():
+    """Many seeds: x(0), plant, reference, phase and noise of every row = the single env's."""
+    n = 48
+    seeds = list(range(100, 100 + n))
+    kw = dict(BASE, **RANDOMISED)
+    vec = QuantizedElectromechVectorEnv(n, backend="arrays", **kw)
+    obs, info = vec.reset(seed=seeds)
+    singles = [QuantizedElectromechEnv(**kw) for _ in range(n)]
+    for i, (env, s) in enumerate(zip(singles, seeds)):
+        o, inf = env.reset(seed=s)
+        np.testing.assert_allclose(obs[i], o, **TOL)
+        np.testing.assert_allclose(vec.state[i], env.state, **TOL)
+        assert info["yr"][i] == pytest.approx(inf["yr"], rel=1e-12, abs=1e-12)
+        # The row's plant is the single env's (its integrator's sub-steps and matrices).
+        assert vec._row_plant(i).params == env.plant.params
+    a = np.full((n, 1), 20.0)
+    for _ in range(5):
+        obs, rew, *_ = vec.step(a)
+        for i, env in enumerate(singles):
+            o, r, *_ = env.step(a[i])
+            np.testing.assert_allclose(obs[i], o, **TOL)
+            assert rew[i] == pytest.approx(r, rel=1e-9, abs=1e-9)
+
+
+def test_randomised_reset_distribution():
+    """Factors in [1-f, 1+f] with mean 1, phases in [0, 2 pi), noise N(0, std) per column."""
+    n = 2000
+    vec = QuantizedElectromechVectorEnv(n, **dict(BASE, **RANDOMISED))
+    vec.reset(seed=7)
+    f = vec._factors
+    assert f.shape == (n, 10) and f.min() >= 0.7 and f.max() <= 1.3
+    assert abs(f.mean() - 1.0) < 0.01 and abs(f.std() - 0.3 / np.sqrt(3)) < 0.01
+    assert vec._phase.min() >= 0.0 and vec._phase.max() < 2 * np.pi
+    assert abs(vec._phase.mean() - np.pi) < 0.1
+    noise = np.concatenate([vec._random.noise() for _ in range(20)])
+    assert noise.shape == (20 * n, 3)
+    np.testing.assert_array_equal(noise[:, 2], 0.0)
+    np.testing.assert_allclose(noise[:, :2].std(axis=0), [1e-3, 1e-2], rtol=0.02)
+    assert np.all(np.abs(noise[:, :2].mean(axis=0)) < [1e-4, 1e-3])
+    yr = vec._yr(np.full(n, 10), None)
+    assert yr.shape == (4, n) and np.abs(yr[0]).max() <= 1.0
+
+
+def test_randomised_task_is_deterministic_and_seeds_matter():
+    kw = dict(BASE, **RANDOMISED)
+    runs = []
+    for seed in (3, 3, 4):
+        vec = QuantizedElectromechVectorEnv(16, **kw)
+        out = [vec.reset(seed=seed)[0]]
+        rng = np.random.default_rng(0)
+        for _ in range(70):  # more than two 30-step episodes: resets drawn in between
+            out.append(vec.step(_actions(rng, 16))[0])
+        runs.append(np.array(out))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert not np.allclose(runs[0], runs[2])
+
+
+@pytest.mark.parametrize("block", [4, 256])
+def test_noise_blocks_and_early_resets_keep_single_env_streams(block, monkeypatch):
+    """Noise drawn ahead in blocks, episodes cut short (divergence, reset() mid-episode):
+    every generator still gives the single env's numbers."""
+    import predef_env.randomization as randomization
+
+    monkeypatch.setattr(randomization, "NOISE_BLOCK", block)
+    kw = dict(BASE, **RANDOMISED)
+    n = 5
+    vec = QuantizedElectromechVectorEnv(n, backend="arrays", **kw)
+    singles = [QuantizedElectromechEnv(**kw) for _ in range(n)]
+    obs, _ = vec.reset(seed=SEEDS)
+    ref = [e.reset(seed=s)[0] for e, s in zip(singles, SEEDS)]
+    np.testing.assert_allclose(obs, ref, **TOL)
+    rng = np.random.default_rng(4)
+    done = np.zeros(n, bool)
+    for k in range(45):
+        if k == 17:  # a reset of every row mid-episode, generators kept
+            obs, _ = vec.reset()
+            np.testing.assert_allclose(obs, [e.reset()[0] for e in singles], **TOL)
+            done[:] = False
+            continue
+        a = _actions(rng, n)
+        obs, _, term, trunc, _ = vec.step(a)
+        for i, env in enumerate(singles):
+            o = env.reset()[0] if done[i] else env.step(a[i])[0]
+            np.testing.assert_allclose(obs[i], o, **TOL)
+        done = term | trunc
