@@ -7,3 +7,4 @@ for name in paper dawson1994 tuned; do
   predef bound --config configs/$name.yaml --measure > results/bound/$name.json
 done
 predef bound --config results/configs/tuned_paper_plant.yaml --measure > results/bound/tuned_paper_plant.json
+python results/bound/table.py

@@ -20,3 +20,4 @@ for name in paper dawson1994 tuned tuned_paper_plant; do
       --dt 1e-3 --t-final-after 10 --out results/tj_sweep/${name}_dt1e-3_hold${hold}
   done
 done
+python results/tj_sweep/overview.py
