@@ -1,12 +1,27 @@
 """The ``predef`` command line: thin argument parsing; each subcommand calls a library function.
 
 Subcommands register themselves in :data:`COMMANDS` through :func:`command`.
+
+Conventions every subcommand gets from :func:`build_parser` and :func:`main`:
+
+* Bad input is one line on stderr, ``predef CMD: error: ...`` naming the argument or
+  setting, and exit status 2, never a traceback; it is found before anything runs: argparse
+  types check each value (:mod:`agents.arguments`; bare ``type=int``/``float`` options get
+  the checker of :data:`agents.arguments.DEST_TYPES` for their name), config arguments are
+  loaded and validated, and the run directory is checked (below). A
+  :class:`~predef_env.config.ConfigError` raised later is reported the same way.
+* A command that writes a run directory declares ``--out`` with :func:`add_out` (or
+  :func:`add_config_and_out`), which adds ``--overwrite``: an existing ``--out`` that holds
+  files is refused unless ``--overwrite``; the library writes it through
+  :func:`agents.outputs.run_directory` (filled under a temporary name, renamed when complete).
+* Every command takes ``--quiet``: no progress bars (bars are also off when stderr is not a
+  terminal; :mod:`agents.progress`).
+* Ctrl-C ends with exit 130 and leaves no partial run directory.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable
 
@@ -26,10 +41,45 @@ def command(name: str, help: str):
     return wrap
 
 
+def add_out(p: argparse.ArgumentParser, required: bool = True,
+            help: str = "output folder (a new or empty one; see --overwrite)") -> None:
+    """``--out`` (a run directory, checked before the command runs) and ``--overwrite``."""
+    p.add_argument("--out", required=required, help=help)
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace --out if it already holds files (only once the run completes)")
+    p.set_defaults(_run_dir="out")
+
+
 def add_config_and_out(p: argparse.ArgumentParser) -> None:
     """The two options every experiment subcommand takes: ``--config`` and ``--out``."""
-    p.add_argument("--config", required=True, help="run config YAML (configs/*.yaml)")
-    p.add_argument("--out", required=True, help="output folder")
+    from agents.arguments import run_config_arg
+
+    p.add_argument("--config", required=True, type=run_config_arg,
+                   help="run config: a YAML path or a shipped name (paper, tuned, dawson1994)")
+    add_out(p)
+
+
+class CommandParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are the one line ``PROG: error: MESSAGE`` (exit 2).
+
+    The usage text stays available through ``--help``; it is not repeated on every error.
+    """
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _checked_types(p: argparse.ArgumentParser) -> None:
+    """Give bare ``type=int``/``type=float`` options their :data:`DEST_TYPES` checker (or at
+    least a finite-number check), and add ``--quiet`` where a command lacks it."""
+    from agents.arguments import DEST_TYPES, finite_float, finite_int
+
+    for action in p._actions:
+        if action.type in (int, float):
+            action.type = DEST_TYPES.get(action.dest,
+                                         finite_int if action.type is int else finite_float)
+    if not any(a.dest == "quiet" for a in p._actions):
+        p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 def _add_info(p: argparse.ArgumentParser) -> None:
@@ -47,19 +97,22 @@ def _run_info(args: argparse.Namespace) -> int:
     env = QuantizedElectromechEnv(**kw)
     out = env.resolved_config()
     out["observation_index"] = env.obs_index
-    print(json.dumps(out, indent=2, default=str))
+    from agents.outputs import dumps_json
+
+    print(dumps_json(out))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     _load_subcommands()
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="predef",
         description="Predefined-time tracking control of a quantized electromechanical system.")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser)
     for name, (add_args, run, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         add_args(p)
+        _checked_types(p)
         p.set_defaults(_run=run)
     return parser
 
@@ -87,15 +140,32 @@ def _load_subcommands() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``predef ARGV``; returns the exit status (2: bad input, 130: interrupted).
+
+    argparse exits with 2 itself on a bad value (SystemExit); called in-process, catch it.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    from agents.outputs import check_run_dir
     from predef_env.config import ConfigError
 
+    prog = f"predef {args.command}"
     try:
+        run_dir = getattr(args, "_run_dir", None)
+        if run_dir is not None and getattr(args, run_dir, None) is not None:
+            check_run_dir(getattr(args, run_dir), getattr(args, "overwrite", False),
+                          f"--{run_dir.replace('_', '-')}")
         return int(args._run(args) or 0)
     except ConfigError as exc:
-        print(f"predef {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; no partial results were kept", file=sys.stderr)
+        return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

@@ -130,6 +130,6 @@ def run_episode(env: QuantizedElectromechEnv, policy: Any, seed: int | None = No
 def _progress(total: int, enabled: bool):
     if not enabled:
         return None
-    from tqdm.auto import tqdm
+    from agents.progress import progress_bar
 
-    return tqdm(total=total, unit="step", desc="simulate", leave=False)
+    return progress_bar(total=total, unit="step", desc="simulate", enabled=enabled)

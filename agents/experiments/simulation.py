@@ -38,10 +38,10 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import command
-from agents.experiments._io import write_json
+from agents.cli import add_config_and_out, command
 from agents.experiments.plots import DPI, save_figures
 from agents.experiments.rollout import Trajectory, run_episode
+from agents.outputs import dumps_json, run_directory, write_json
 from agents.run_config import (
     RunConfig,
     controller_dict,
@@ -89,7 +89,7 @@ def run(run_config: RunConfig | str | Path, dt: float | None = None,
 
 def simulate(run_config: RunConfig | str | Path, out_dir: str | Path, dt: float | None = None,
              progress: bool = True, t_final: float | None = None,
-             figures: bool = True, dpi: int = DPI) -> dict[str, Any]:
+             figures: bool = True, dpi: int = DPI, overwrite: bool = False) -> dict[str, Any]:
     """Run a run config and write metrics, trajectory, resolved config and figures to out_dir.
 
     Args:
@@ -100,12 +100,21 @@ def simulate(run_config: RunConfig | str | Path, out_dir: str | Path, dt: float 
         t_final: horizon in s (None: the config's).
         figures: write the PNG figures.
         dpi: resolution of the PNGs.
+        overwrite: replace an ``out_dir`` that already holds files (else a ConfigError,
+            raised before running); written through :func:`agents.outputs.run_directory`.
 
     Returns:
         The metrics dict written to ``metrics.json``.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or dpi < 1:
+        raise ConfigError(f"dpi must be an integer >= 1, got {dpi!r}")
+    with run_directory(out_dir, overwrite) as out:
+        return _simulate_into(out, run_config, dt, progress, t_final, figures, dpi)
+
+
+def _simulate_into(out: Path, run_config: RunConfig | str | Path, dt: float | None,
+                   progress: bool, t_final: float | None, figures: bool, dpi: int
+                   ) -> dict[str, Any]:
     t0 = time.perf_counter()
     cfg, env, ctl, traj = run(run_config, dt=dt, t_final=t_final, progress=progress)
     wall = time.perf_counter() - t0
@@ -128,7 +137,7 @@ def simulate(run_config: RunConfig | str | Path, out_dir: str | Path, dt: float 
         "env": env.resolved_config(),
         "controller": ctl.config.to_dict(),
     }
-    dump_yaml(json.loads(json.dumps(to_dict(resolved), default=float)), out / "resolved_config.yaml")
+    dump_yaml(json.loads(dumps_json(resolved)), out / "resolved_config.yaml")
     if figures:
         save_figures(traj, out, title=cfg.description or str(run_config), dpi=dpi, band=cfg.band)
     return metrics
@@ -242,13 +251,13 @@ def write_golden(path: str | Path = "tests/data/golden_paper.npz",
 
 
 def _add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", required=True, help="run config YAML (e.g. configs/paper.yaml)")
-    p.add_argument("--out", required=True, help="output folder")
+    add_config_and_out(p)
     p.add_argument("--dt", type=float, default=None,
                    help="fine-rate mode: env and controller period in s (e.g. 1e-4); "
                         "t_final unchanged")
     p.add_argument("--t-final", type=float, default=None, help="horizon in s (default: config)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", "--quiet", dest="quiet", action="store_true",
+                   help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--dpi", type=int, default=DPI, help=f"PNG resolution (default {DPI})")
 
@@ -260,9 +269,10 @@ SUMMARY_KEYS = ("u_mean", "u_var", "q_mean", "q_var", "max_abs_error_after_T", "
 @command("simulate", "run a run config's controller through the env; write metrics, "
                      "trajectory and the paper's figures")(_add_args)
 def _run_simulate(args: argparse.Namespace) -> int:
-    metrics = simulate(args.config, args.out, dt=args.dt, progress=not args.no_progress,
-                       t_final=args.t_final, figures=not args.no_figures, dpi=args.dpi)
-    print(json.dumps({k: metrics.get(k) for k in SUMMARY_KEYS}, indent=1, default=float))
+    metrics = simulate(args.config, args.out, dt=args.dt, progress=not args.quiet,
+                       t_final=args.t_final, figures=not args.no_figures, dpi=args.dpi,
+                       overwrite=args.overwrite)
+    print(dumps_json({k: metrics.get(k) for k in SUMMARY_KEYS}, indent=1))
     print(f"wrote {args.out}/metrics.json, trajectory.npz/.csv, resolved_config.yaml"
           + ("" if args.no_figures else ", figures"))
     print(settling_verdict(metrics, load_run_config(args.config)))

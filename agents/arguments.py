@@ -1,0 +1,183 @@
+"""Argument types of the ``predef`` command line: every value is checked while parsing.
+
+Each function here is an argparse ``type=``: it returns the parsed value or raises
+``argparse.ArgumentTypeError`` with a message naming the allowed range, which
+:func:`agents.cli.main` prints as the one line ``predef CMD: error: argument --X: ...``
+(exit 2) before anything runs. Config arguments (:func:`run_config_arg`,
+:func:`controller_config_arg`, :func:`train_config_arg`) load and validate the file, so a
+malformed YAML or a bad setting is reported the same way.
+
+:data:`DEST_TYPES` is the table :func:`agents.cli.build_parser` applies to options declared
+with a bare ``type=int`` or ``type=float``, by destination name (``--seed`` -> seed >= 0,
+``--episodes`` -> >= 1, ``--band`` -> > 0, ...); other bare numbers still must be finite.
+A command that passes its own checker keeps it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from predef_env.config import ConfigError
+
+__all__ = ["positive_int", "nonnegative_int", "seed_int", "positive_float", "nonnegative_float",
+           "finite_float", "finite_int", "fraction", "existing_file", "run_config_arg",
+           "controller_config_arg", "train_config_arg", "DEST_TYPES"]
+
+
+def _fail(msg: str) -> None:
+    raise argparse.ArgumentTypeError(msg)
+
+
+def _typed(fn: Callable[[str], Any], name: str) -> Callable[[str], Any]:
+    fn.__name__ = name  # argparse names the type in some messages
+    return fn
+
+
+def _int(text: str, what: str) -> int:
+    try:
+        return int(str(text).strip())
+    except ValueError:
+        _fail(f"must be {what}, got {text!r}")
+
+
+def _float(text: str, what: str) -> float:
+    try:
+        v = float(str(text).strip())
+    except ValueError:
+        _fail(f"must be {what}, got {text!r}")
+    if not math.isfinite(v):
+        _fail(f"must be {what} (finite), got {text!r}")
+    return v
+
+
+def finite_int(text: str) -> int:
+    """Any integer."""
+    return _int(text, "an integer")
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    v = _int(text, "an integer >= 1")
+    if v < 1:
+        _fail(f"must be an integer >= 1, got {text!r}")
+    return v
+
+
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0."""
+    v = _int(text, "an integer >= 0")
+    if v < 0:
+        _fail(f"must be an integer >= 0, got {text!r}")
+    return v
+
+
+def seed_int(text: str) -> int:
+    """A seed: an integer in [0, 2**32) (numpy's SeedSequence and SB3 take these)."""
+    v = _int(text, "an integer seed in [0, 2**32)")
+    if not 0 <= v < 2**32:
+        _fail(f"must be an integer seed in [0, 2**32), got {text!r}")
+    return v
+
+
+def finite_float(text: str) -> float:
+    """Any finite number."""
+    return _float(text, "a number")
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    v = _float(text, "a number > 0")
+    if not v > 0:
+        _fail(f"must be a number > 0, got {text!r}")
+    return v
+
+
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0."""
+    v = _float(text, "a number >= 0")
+    if v < 0:
+        _fail(f"must be a number >= 0, got {text!r}")
+    return v
+
+
+def fraction(text: str) -> float:
+    """A number in [0, 1]."""
+    v = _float(text, "a number in [0, 1]")
+    if not 0.0 <= v <= 1.0:
+        _fail(f"must be a number in [0, 1], got {text!r}")
+    return v
+
+
+def existing_file(text: str) -> str:
+    """A path to an existing file (returned as given)."""
+    p = Path(text)
+    if not p.exists():
+        _fail(f"file not found: {text!r}")
+    if not p.is_file():
+        _fail(f"{text!r} is not a file")
+    return text
+
+
+def _config(text: str, load: Callable[[Any], Any]) -> str:
+    try:
+        load(text)
+    except ConfigError as exc:
+        _fail(str(exc))
+    return text
+
+
+def run_config_arg(text: str) -> str:
+    """A run config (path or shipped name), loaded and validated: env and controller."""
+
+    def load(t: str) -> None:
+        from agents.run_config import load_run_config, make_controller, make_env
+
+        cfg = load_run_config(t)
+        make_controller(cfg, make_env(cfg))
+
+    return _config(text, load)
+
+
+def controller_config_arg(text: str) -> str:
+    """A controller config (path or shipped name): found and parsed (built with the env)."""
+
+    def load(t: str) -> None:
+        from agents.paths import resolve_config
+        from predef_env.config import load_yaml
+
+        load_yaml(resolve_config(t, "controller", what="controller config"))
+
+    return _config(text, load)
+
+
+def train_config_arg(text: str) -> str:
+    """A train config YAML (path or shipped name): found and parsed (keys are checked with
+    the algorithm, before training)."""
+
+    def load(t: str) -> None:
+        from agents.paths import resolve_config
+        from predef_env.config import load_yaml
+
+        load_yaml(resolve_config(t, "train", what="train config"))
+
+    return _config(text, load)
+
+
+DEST_TYPES: dict[str, Callable[[str], Any]] = {
+    "seed": _typed(seed_int, "seed"),
+    "episodes": _typed(positive_int, "positive int"),
+    "n": _typed(positive_int, "positive int"),
+    "timesteps": _typed(positive_int, "positive int"),
+    "dpi": _typed(positive_int, "positive int"),
+    "n_envs": _typed(positive_int, "positive int"),
+    "n_trials": _typed(positive_int, "positive int"),
+    "workers": _typed(positive_int, "positive int"),
+    "verbose": _typed(nonnegative_int, "int >= 0"),
+    "band": _typed(positive_float, "positive float"),
+    "dt": _typed(positive_float, "positive float"),
+    "t_final": _typed(positive_float, "positive float"),
+}
