@@ -95,8 +95,20 @@ def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: in
     engine_kwargs: dict[str, Any] = {"pool_pre_ping": True}
     if url.startswith("postgresql"):
         engine_kwargs["connect_args"] = {"connect_timeout": 10}
+    import time
+
+    import sqlalchemy.exc
+
     try:
-        return optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
+        for attempt in range(5):
+            try:
+                return optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
+            except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError):
+                # workers starting together race to create Optuna's tables (unique violation on
+                # the catalogue); the loser finds them made when it tries again
+                if attempt == 4:
+                    raise
+                time.sleep(0.5 * (attempt + 1))
     except ImportError as exc:
         raise ConfigError(f"--storage {_redact(url)}: its database driver is not installed ({exc}); "
                           'pip install -e ".[tune]" installs psycopg for postgresql://') from None

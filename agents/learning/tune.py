@@ -269,7 +269,8 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
 
         from agents.learning.callbacks import ReportToTrial
 
-        sampled = space(trial, residual)
+        # fixed overrides are not tuned: their sampled values are dropped
+        sampled = {k: v for k, v in space(trial, residual).items() if k not in overrides}
         trial.set_user_attr("overrides", sampled)
         trial.set_user_attr("worker", _worker_id())
         report = ReportToTrial(trial)

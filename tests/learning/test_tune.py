@@ -1,0 +1,102 @@
+"""``predef tune``: bad input (exit 2, nothing written), a study on the local journal file, and two
+worker processes sharing one study on a real PostgreSQL server (``postgres_url`` fixture)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from agents.cli import main
+from agents.learning._storage import open_storage, open_study
+from agents.learning.config import load_train_config
+from tests.conftest import ROOT
+
+PREDEF = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))"]
+
+# 128 env steps of 1 s episodes, 8x8 networks, one evaluation: a trial takes about a second.
+TINY = ["--set", "n_envs=2", "--set", "hyperparams.n_steps=64", "--set", "hyperparams.batch_size=32",
+        "--set", "hyperparams.n_epochs=2", "--set", "hyperparams.policy_kwargs.net_arch={pi: [8], vf: [8]}",
+        "--set", "env_overrides={t_final: 1.0, predefined_time: 0.5}",
+        "--set", "eval_env_overrides={t_final: 1.0}", "--set", "eval.n_episodes=1",
+        "--timesteps", "128", "--n-evaluations", "1"]
+
+
+def _tune_args(out, *extra, study="s", algo="ppo"):
+    return ["tune", "--algo", algo, "--study", study, "--out", str(out),
+            "--config-out", str(out / "tuned.yaml"), *TINY, *extra]
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--trials", "0"], "--trials must be a positive integer"),
+    (["--trials", "1", "--timesteps", "0"], "--timesteps must be a positive integer"),
+    (["--trials", "1", "--set", "hyperparams.not_a_ppo_arg=1"], "unknown hyperparameter(s) ['not_a_ppo_arg']"),
+    (["--trials", "1", "--storage", "postgresql://nobody@127.0.0.1:1/none"], "is unreachable"),
+    (["--trials", "1", "--storage", "nosuchdialect://x"], "--storage"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, extra, message):
+    out = tmp_path / "tune"
+    assert main(_tune_args(out, *extra)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("predef tune: error: ") and message in err
+    assert not out.exists()
+
+
+def test_study_made_for_another_algorithm_is_refused(tmp_path, capsys):
+    out = tmp_path / "tune"
+    out.mkdir()
+    storage = open_storage(None, out / "study.log")
+    open_study(storage, "s", {"command": "tune", "algo": "sac", "residual": False, "env": None,
+                              "timesteps": 128, "config": "configs/train/sac.yaml", "controller": None})
+    before = sorted(p.name for p in out.iterdir())
+    assert main(_tune_args(out, "--trials", "1")) == 2
+    err = capsys.readouterr().err
+    assert "made for something else" in err and "algo: study has 'sac', asked 'ppo'" in err
+    assert sorted(p.name for p in out.iterdir()) == before
+
+
+def test_unknown_env_id_is_a_usage_error(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(_tune_args(tmp_path / "t", "--trials", "1", "--env", "predef_env/Nope-v0"))
+    assert exc.value.code == 2
+
+
+def test_tune_on_local_file_writes_study_trials_and_tuned_config(tmp_path):
+    import optuna
+
+    out = tmp_path / "tune"
+    assert main(_tune_args(out, "--trials", "2")) == 0
+    study = optuna.load_study(study_name="s", storage=open_storage(None, out / "study.log"))
+    states = [t.state for t in study.trials]
+    assert len(states) == 2 and all(s.is_finished() for s in states)
+    assert study.user_attrs["predef"]["algo"] == "ppo"
+    assert {p.name for p in (out / "trials").iterdir()} == {"0", "1"}
+    cfg = load_train_config("ppo", out / "tuned.yaml")  # a valid train config
+    best = study.best_trial
+    assert cfg["hyperparams"]["learning_rate"] == pytest.approx(best.params["learning_rate"])
+    assert cfg["hyperparams"]["n_steps"] == 64  # fixed by --set, not tuned
+    # a second run of the same command joins the study
+    assert main(_tune_args(out, "--trials", "1")) == 0
+    assert len(optuna.load_study(study_name="s", storage=open_storage(None, out / "study.log")).trials) == 3
+
+
+def test_two_workers_share_a_postgres_study(tmp_path, postgres_url):
+    """Two processes, 2 trials each, one study: 4 trials, numbers 0..3, both workers recorded."""
+    import optuna
+
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    procs = [subprocess.Popen([*PREDEF,
+                               *_tune_args(tmp_path / f"w{k}", "--trials", "2", "--storage", postgres_url,
+                                           study="shared")],
+                              cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for k in range(2)]
+    logs = [p.communicate(timeout=300)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], logs
+    study = optuna.load_study(study_name="shared", storage=postgres_url)
+    trials = study.get_trials()
+    assert sorted(t.number for t in trials) == [0, 1, 2, 3]
+    assert all(t.state.is_finished() for t in trials)
+    workers = {t.user_attrs["worker"] for t in trials}
+    assert len(workers) == 2 and all(sum(t.user_attrs["worker"] == w for t in trials) == 2 for w in workers)
