@@ -4,6 +4,9 @@
   the critic learns on the base controller's data.
 * :class:`SaveVecNormalizeOnBest`: the VecNormalize statistics saved beside each new
   ``best_model.zip`` (a child of ``EvalCallback(callback_on_new_best=...)``).
+* :class:`StopOnPlateau`: training ends when the best evaluation return has not improved
+  for a given number of env steps (issue 12: "flat for a fifth of its budget"); chained
+  after the trial report in ``EvalCallback(callback_after_eval=...)``.
 * :class:`ReportToTrial`: each evaluation's mean return reported to an Optuna trial, training
   stopped when the trial is pruned (a child of ``EvalCallback(callback_after_eval=...)``).
 
@@ -17,7 +20,7 @@ from __future__ import annotations
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-__all__ = ["ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial"]
+__all__ = ["ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial", "StopOnPlateau"]
 
 
 class ActorFreezeCallback(BaseCallback):
@@ -95,5 +98,43 @@ class ReportToTrial(BaseCallback):
         self.last_value = value
         if self.trial.should_prune():
             self.pruned = True
+            return False
+        return True
+
+
+class StopOnPlateau(BaseCallback):
+    """Stop when the parent EvalCallback's best mean return is older than ``patience_steps``.
+
+    A child of ``EvalCallback(callback_after_eval=...)``: after each evaluation it compares
+    the parent's ``best_mean_reward`` with the best seen so far; an improvement resets the
+    clock (in env steps, ``model.num_timesteps``). ``after`` (another after-eval callback,
+    e.g. :class:`ReportToTrial`) runs first and can stop training itself. ``stopped_at`` is
+    the env step at which the plateau ended the run (None while it has not).
+    """
+
+    def __init__(self, patience_steps: int, after: BaseCallback | None = None, verbose: int = 0):
+        super().__init__(verbose)
+        self.patience_steps = int(patience_steps)
+        self.after = after
+        self.best = -float("inf")
+        self.best_step = 0
+        self.stopped_at: int | None = None
+
+    def _init_callback(self) -> None:
+        if self.after is not None:
+            self.after.parent = self.parent
+            self.after.init_callback(self.model)
+
+    def _on_step(self) -> bool:
+        if self.after is not None and not self.after.on_step():
+            return False
+        best = float(self.parent.best_mean_reward)
+        if best > self.best:
+            self.best, self.best_step = best, self.num_timesteps
+        if self.num_timesteps - self.best_step >= self.patience_steps:
+            self.stopped_at = self.num_timesteps
+            if self.verbose:
+                print(f"plateau: no better evaluation for {self.num_timesteps - self.best_step} "
+                      f"env steps; stopped at {self.num_timesteps}")
             return False
         return True

@@ -41,7 +41,7 @@ _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 _SCRATCH_KEYS = ("u_limit", "hyperparams")
 _RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "zero_init",
                   "log_std_init", "noise_std", "warmup_steps", "hyperparams")
-_EVAL_KEYS = ("freq", "n_episodes", "seeds")
+_EVAL_KEYS = ("freq", "n_episodes", "seeds", "plateau_fraction")
 
 
 def deep_update(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
@@ -104,6 +104,11 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
                          ("residual", _RESIDUAL_KEYS), ("eval", _EVAL_KEYS)):
         cfg[key] = dict(cfg.get(key) or {})
         reject_unknown(f"train config {path}: {key}", cfg[key], allowed)
+    frac = cfg["eval"].get("plateau_fraction")
+    if frac is not None and (isinstance(frac, bool) or not isinstance(frac, (int, float))
+                             or not 0.0 < frac <= 1.0):
+        raise ConfigError(f"train config {path}: eval.plateau_fraction must be a number in (0, 1] "
+                          f"(the flat share of the budget that ends a run) or null, got {frac!r}")
     base_dir = path.resolve().parent
     run_config = cfg.get("run_config") or DEFAULT_RUN_CONFIG
     cfg["run_config"] = str(_resolve(run_config, base_dir))

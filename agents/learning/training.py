@@ -57,7 +57,7 @@ import gymnasium as gym
 from agents.cli import command
 from agents.learning.config import ALGOS, load_train_config, train_run_config
 from agents.learning.envs import build_env, feature_names
-from agents.learning.model import check_zero_initial_action, hyperparams, make_model
+from agents.learning.model import BACKENDS, check_zero_initial_action, hyperparams, make_model
 from agents.run_config import controller_dict
 from predef_env.config import ConfigError, dump_yaml
 
@@ -78,7 +78,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
           run_config: str | Path | None = None, controller: str | Path | None = None,
           env_overrides: Mapping[str, Any] | None = None,
           overrides: Mapping[str, Any] | None = None, progress_bar: bool = True,
-          verbose: int = 0, resume: bool = False,
+          verbose: int = 0, resume: bool = False, backend: str = "sb3",
           callback_after_eval: Any = None) -> dict[str, Any]:
     """Train one agent and save everything into ``out``; returns the train summary.
 
@@ -95,6 +95,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
             apply to the training and the evaluation environments.
         overrides: dotted train-config keys, e.g. ``{"hyperparams.learning_rate": 1e-3}``.
         progress_bar: SB3's tqdm/rich bar (silently off if either is missing).
+        backend: "sb3" (Stable-Baselines3, torch; the default) or "sbx" (sbx-rl, the JAX
+            port with the same API: the optional extra ``sbx``; from-scratch agents only).
         resume: continue from the newest checkpoint in ``out/checkpoints`` (model,
             VecNormalize statistics, replay buffer; :mod:`agents.learning.checkpoints`) up to
             ``timesteps`` in all; a fresh run where there is none.
@@ -153,14 +155,20 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     except ImportError:
         tb_dir = None
     if ckpt is not None:
-        model = resume_model(algo_class(algo), ckpt, venv, tb_dir, verbose)
+        model = resume_model(algo_class(algo, backend), ckpt, venv, tb_dir, verbose)
     else:
-        model = make_model(cfg, residual, venv, seed, tb_dir, verbose)
+        model = make_model(cfg, residual, venv, seed, tb_dir, verbose, backend)
     initial_action = check_zero_initial_action(model) if residual and ckpt is None else None
     if residual and ckpt is None and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
         raise RuntimeError(f"residual agent's initial deterministic action is {initial_action}, not 0")
 
     eval_freq = max(int(ev.get("freq", 10_000)) // n_envs, 1)
+    plateau = None
+    if ev.get("plateau_fraction"):  # issue 12: a run ends when its eval curve is flat that long
+        from agents.learning.callbacks import StopOnPlateau
+
+        plateau = StopOnPlateau(int(float(ev["plateau_fraction"]) * timesteps), after=callback_after_eval)
+        callback_after_eval = plateau
     callbacks = [
         EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),
                      best_model_save_path=str(out), deterministic=True, verbose=0,
@@ -179,6 +187,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
 
     resolved = _resolved(cfg, residual, timesteps, seed, build_env(cfg, residual), eval_seeds,
                          n_eval, hp)
+    resolved["backend"] = backend
     dump_yaml(resolved, out / "resolved_config.yaml")
     bar = bool(progress_bar) and _progress_bar_available()
     t0 = time.perf_counter()
@@ -196,9 +205,11 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     venv.save(str(out / "vecnormalize.pkl"))
     summary = {"algo": algo, "residual": residual, "seed": seed, "timesteps": int(model.num_timesteps),
                "timesteps_requested": timesteps, "wall_clock_s": wall,
+               "stopped_by": "plateau" if plateau is not None and plateau.stopped_at is not None
+               else "budget",
                "steps_per_s": (model.num_timesteps - (ckpt.steps if ckpt else 0)) / wall
                if wall > 0 else math.nan,
-               "initial_max_abs_action": initial_action, "n_envs": n_envs,
+               "initial_max_abs_action": initial_action, "n_envs": n_envs, "backend": backend,
                "resumed_from_steps": ckpt.steps if ckpt is not None else None,
                "torch_threads": int(cfg["torch_threads"]), "platform": platform.platform()}
     (out / "train_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -291,6 +302,9 @@ def _add_train(p: argparse.ArgumentParser) -> None:
                    help="env setting for training and evaluation, e.g. v0_max=24 (repeatable)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="train-config override, dotted, e.g. hyperparams.learning_rate=1e-3")
+    p.add_argument("--backend", choices=BACKENDS, default="sb3",
+                   help="sb3 (Stable-Baselines3, default) or sbx (sbx-rl, JAX; extra 'sbx'; "
+                        "from-scratch agents; see docs/PERFORMANCE.md for when it is faster)")
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--verbose", type=int, default=0)
 
@@ -302,7 +316,8 @@ def _run_train(args: argparse.Namespace) -> int:
                         timesteps=args.timesteps, seed=args.seed, out=args.out,
                         run_config=args.run_config, controller=args.controller,
                         env_overrides=_parse_kv(args.env, "--env"), overrides=_parse_kv(args.set, "--set"),
-                        progress_bar=not args.no_progress_bar, verbose=args.verbose)
+                        progress_bar=not args.no_progress_bar, verbose=args.verbose,
+                        backend=args.backend)
     except KeyboardInterrupt:  # train() saved the last checkpoint and said where
         return 130
     print(json.dumps(summary, indent=2))

@@ -4,16 +4,18 @@
 # -Robust-v0: 55 points. Any number of workers, on any number of machines, run the same command:
 #   predef sweep --grid configs/sweeps/verdict.yaml --storage postgresql://USER:PW@HOST/DB
 #   predef sweep --grid configs/sweeps/verdict.yaml --storage ... --status
-# (no --storage: the study is runs/sweeps/verdict/study.log, workers on this machine only).
+# (no --storage: the study is results/rl/verdict/study.log, committed, workers on this machine only;
+# a later session resumes it by running the same command).
 # After `predef tune` has written configs/train/tuned/, point each block's `config` at them
 # ({algo: configs/train/tuned/<algo>[_residual_tuned]_<task>.yaml}); that changes the grid's hash,
 # so use a new study name.
 study: verdict
-out: runs/sweeps/verdict
+out: results/rl/verdict          # run dirs + results.csv (checkpoints/ and tb/ are git-ignored)
 heartbeat: 60
 set:
   eval.freq: 20000               # env steps between EvalCallback evaluations (learning curve)
   eval.n_episodes: 5
+  eval.plateau_fraction: 0.2     # a run ends at its budget or when its best eval return is a fifth of it old
 blocks:
   - group: RL-v0
     algo: [ppo]

@@ -1,0 +1,29 @@
+"""A run ends when its evaluation curve has been flat for a share of its budget (issue 12)."""
+
+from __future__ import annotations
+
+import pytest
+
+from agents.learning.config import load_train_config
+from predef_env.config import ConfigError
+from tests.learning.test_training import TINY, TINY_ALGO
+
+
+def test_flat_evaluation_curve_ends_the_run_early(tmp_path):
+    from agents.learning.training import train
+
+    # A zero-initialised residual actor frozen for the whole run (warm-up > budget) plays the
+    # analytic controller at every evaluation: the curve is exactly flat after the first one.
+    overrides = {**TINY, **TINY_ALGO["sac"], "residual.warmup_steps": 10_000,
+                 "eval.plateau_fraction": 0.1}
+    summary = train("sac", residual=True, timesteps=3000, seed=0, out=tmp_path / "run",
+                    progress_bar=False, overrides=overrides)
+    assert summary["stopped_by"] == "plateau"
+    # first evaluation at 100 steps, no improvement for 300 (= 0.1 x 3000) steps after it
+    assert 400 <= summary["timesteps"] <= 500
+
+
+@pytest.mark.parametrize("bad", [0.0, 1.5, -0.2, "a fifth", True])
+def test_plateau_fraction_outside_0_1_is_refused(bad):
+    with pytest.raises(ConfigError, match="plateau_fraction"):
+        load_train_config("ppo", None, {"eval.plateau_fraction": bad})
