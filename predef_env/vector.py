@@ -18,11 +18,8 @@ then measurement noise per observation; :mod:`predef_env.randomization`), so
 ``reset(seed=[s_0, .., s_{N-1}])`` followed by the same actions reproduces N single
 environments reset with those seeds: states, obs, rewards, terminations, truncations and
 infos agree to rounding (1e-9; the batched kernel differs from the scalar path by a few
-ulp). Randomised tasks stay array code: with parameter randomisation each row has its own
-plant in a :class:`~predef_env.dynamics.PerRowIntegrator` (its matrices from one batched
-matrix exponential per batch of resets), random references are
-:class:`~predef_env.reference.MultiSineRows`, the disturbance phase is an (N,) array, and
-measurement noise is drawn in blocks per sub-environment and served by indexing.
+ulp). Randomised tasks stay array code (:mod:`predef_env.vector_rows`: a plant per row,
+per-row multi-sine references and disturbance phases, noise served from blocks).
 
 Autoreset (``metadata["autoreset_mode"]``, Gymnasium 1.x): ``NEXT_STEP`` (default, as
 Gymnasium's own vector envs): the step after an episode ends resets that sub-environment,
@@ -31,9 +28,8 @@ False. ``SAME_STEP``: the sub-environment is reset in the step it ends; the retu
 info are the reset ones, ``info["final_obs"]`` / ``info["final_info"]`` hold the last ones.
 ``DISABLED``: reset it yourself with ``reset(options={"reset_mask": mask})``.
 
-``info`` is a dict of (N,) arrays with the single env's keys (t, u, q, e, yr,
-quantizer_switches, diverged, action_clipped), each with its ``_key`` mask as in
-:class:`gymnasium.vector.SyncVectorEnv`.
+``info`` is a dict of (N,) arrays with the single env's keys, each with its ``_key`` mask as
+in :class:`gymnasium.vector.SyncVectorEnv` (:mod:`predef_env.vector_info`).
 
 :class:`predef_env.sb3.SB3VecEnvAdapter` presents it as a Stable-Baselines3 ``VecEnv``.
 """
@@ -53,29 +49,22 @@ from gymnasium.vector.utils import batch_space
 from predef_env.config import ConfigError, check_choice, from_dict
 from predef_env.constraints import INFO_DTYPES as _CONSTRAINT_DTYPES
 from predef_env.constraints import constrained_reward, monitor
-from predef_env.dynamics import HeldInputIntegrator, PerRowIntegrator
 from predef_env.env import (
     RENDER_MODES,
     EnvConfig,
     QuantizedElectromechEnv,
-    episode_constants,
-    load_disturbance,
     observation_entries,
     step_info,
     task_reward,
 )
-from predef_env.plant import ElectromechanicalPlant
-from predef_env.randomization import SubEnvRandomness
-from predef_env.reference import MultiSineRows, RandomSmoothReference, Reference
+from predef_env.vector_info import INFO_DTYPES as _INFO_DTYPES
+from predef_env.vector_info import as_autoreset_mode, scatter_rows, stack_infos, with_masks
+from predef_env.vector_render import VectorFrames
+from predef_env.vector_rows import EpisodeRows
 
 __all__ = ["QuantizedElectromechVectorEnv"]
 
 LOOP_MAX_ENVS = 8  # backend="auto": the loop backend up to this N (measured crossover ~16)
-
-_INFO_DTYPES = {"t": np.float64, "u": np.float64, "q": np.float64, "e": np.float64,
-                "yr": np.float64, "quantizer_switches": np.int64, "diverged": np.bool_,
-                "action_clipped": np.bool_}
-
 
 class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
     """N sub-environments of :class:`QuantizedElectromechEnv` stepped as arrays.
@@ -123,12 +112,11 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         if int(render_envs) != render_envs or not 1 <= render_envs <= n:
             raise ConfigError(f"render_envs must be an integer in [1, num_envs={n}], "
                               f"got {render_envs!r}")
-        self._traces = self._renderer = self._window = None
-        if self.render_mode is not None:  # rendering only: never read by the dynamics
-            from predef_env.rendering import WINDOW_S, TraceBuffer
-
-            cap = int(np.ceil(WINDOW_S / env.dt)) + 2
-            self._traces = [TraceBuffer(cap) for _ in range(int(render_envs))]
+        self._frames = None  # rendering only: never read by the dynamics
+        if self.render_mode is not None:
+            self._frames = VectorFrames(self.render_mode, int(render_envs), env.dt, env.T,
+                                        config.reward.band, env.quantizer,
+                                        self.metadata["render_fps"])
         self.autoreset_mode = autoreset_mode
         if max_episode_steps is not None and (int(max_episode_steps) != max_episode_steps
                                               or max_episode_steps < 1):
@@ -145,47 +133,22 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self.obs_index = env.obs_index
         self.quantizer = env.quantizer
         self.reference = env.reference
-        self._nominal_integrator: HeldInputIntegrator = env.integrator
         self._bound = np.array(env.divergence_bound)
-        self._noise_std = np.array(env.noise_std)
-        self._noise_cols = np.flatnonzero(self._noise_std)
+        self._noisy = bool(np.any(env.noise_std))
         self._inv_scale = 1.0 / env.obs_scale if config.normalize_obs else None
         self._obs_high = env.observation_space.high
-        self._randomized = bool(config.param_randomization)
-        self._disturbance = env.disturbance
-        # References: shared (deterministic), per-env multi-sine parameters ("random"), or
-        # per-env copies evaluated in a loop (any other reference with a random reset).
-        ref = env.reference
-        if isinstance(ref, RandomSmoothReference):
-            self._ref_kind = "random"
-            self._ref_rows = MultiSineRows(n, ref.n_components, m)
-        elif type(ref).reset is Reference.reset:
-            self._ref_kind = "shared"
-        else:
-            self._ref_kind = "copies"
-            self._refs: list[Reference] = [copy.deepcopy(ref) for _ in range(n)]
-        self._random = SubEnvRandomness(n, None if env.x0_fixed is not None else env.x0_range,
-                                        config.param_randomization, ref,
-                                        self._disturbance["random_phase"], env.noise_std)
+        # What each row draws at reset and reads in step (plant, reference, phase, noise).
+        self._rows = rows = EpisodeRows(n, env)
 
         self._x = np.zeros((n, m))
         self._k = np.zeros(n, dtype=np.int64)
         self._q = np.zeros(n)
         self._qstate = self.quantizer.init_batch(n)
         self._switches = np.zeros(n, dtype=np.int64)
-        self._phase = np.zeros(n)
-        # Parameter randomisation: each row's plant (factors of RANDOMIZED_PARAMS per row).
-        self._nominal_params = env.plant.params if self._randomized else None
-        self._factors = np.ones((n, 10)) if self._randomized else None
-        self._plants = (PerRowIntegrator(n, config.dt, config.substeps, config.integrator)
-                        if self._randomized else None)
-        # Per-row constants of the true plant (episode_constants): M, L for the constraint
-        # monitor, u per unit action and the q observation factor.
-        self._fraction = config.action_units == "supply_fraction"
-        params = env.plant.params if isinstance(env.plant, ElectromechanicalPlant) else None
-        consts = episode_constants(params, config.v0_max, env.u_max, self._fraction)
-        self._row_M, self._row_L, self._row_upa, row_qf = (np.full(n, c) for c in consts)
-        self._row_qf = row_qf if self._fraction else None
+        # Per-row constants of the true plant (episode_constants), updated in place by
+        # rows.start: M, L for the constraint monitor, u per unit action, the q factor.
+        self._row_M, self._row_L = rows.M, rows.L
+        self._row_upa, self._row_qf = rows.u_per_action, rows.q_factor
         self._a_max = env.action_bound
         self._constraint_mode = env.constraint_mode
         self._info_dtypes = dict(_INFO_DTYPES)
@@ -211,7 +174,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
 
     @autoreset_mode.setter
     def autoreset_mode(self, mode: AutoresetMode | str) -> None:
-        self._autoreset_mode = _as_autoreset_mode(mode)
+        self._autoreset_mode = as_autoreset_mode(mode)
         self.metadata["autoreset_mode"] = self._autoreset_mode
 
     @property
@@ -239,7 +202,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         """
         if self._envs is not None:
             return [e.np_random for e in self._envs]
-        return list(self._random.generators)
+        return list(self._rows.random.generators)
 
     # --- reset ---------------------------------------------------------------------------
     def reset(self, *, seed: int | Sequence[int | None] | None = None,
@@ -274,16 +237,16 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             idx = np.arange(n)
         x0_rows = self._x0_rows(options["x0"], idx) if "x0" in options else None
         obs, info = self._reset_rows(idx, seeds, x0_rows)
-        if self._traces is not None:
+        if self._frames is not None:
             self._record(info, idx, reset=True)
         self._obs[idx] = obs
         self._autoreset[idx] = False
         self._needs_reset = False
         if len(idx) == n:
-            return self._obs.copy(), _with_masks(info, np.ones(n, dtype=np.bool_))
+            return self._obs.copy(), with_masks(info, np.ones(n, dtype=np.bool_))
         mask = np.zeros(n, dtype=np.bool_)
         mask[idx] = True
-        return self._obs.copy(), _with_masks(_scatter(info, idx, n), mask)
+        return self._obs.copy(), with_masks(scatter_rows(info, idx, n), mask)
 
     def _x0_rows(self, x0: Any, idx: np.ndarray) -> list[Any]:
         arr = np.asarray(x0, dtype=float)
@@ -305,33 +268,10 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
                    for j, i in enumerate(idx.tolist())]
             self._k[idx] = 0
             return (np.stack([o for o, _ in out]),
-                    _stack_infos([inf for _, inf in out], self._info_dtypes))
-        env = self._env
-        self._random.seed(idx, seeds)
+                    stack_infos([inf for _, inf in out], self._info_dtypes))
         limit = self.n_steps if self.max_episode_steps is None else min(self.n_steps,
                                                                         self.max_episode_steps)
-        draw_x0 = x0_rows is None and env.x0_fixed is None
-        draws = self._random.draw_episodes(idx, draw_x0, 1 + limit,
-                                           self._refs if self._ref_kind == "copies" else None)
-        if draws.x0 is not None:
-            x0 = draws.x0
-        elif x0_rows is not None:
-            x0 = np.array(x0_rows, dtype=float).reshape(len(idx), self.order)
-        else:
-            x0 = np.tile(env.x0_fixed, (len(idx), 1))
-        if draws.factors is not None:
-            params = self._nominal_params.scaled(draws.factors)
-            self._factors[idx] = draws.factors
-            self._plants.set_plants(idx, params)
-            M, L, upa, qf = episode_constants(params, self.config.v0_max, self.u_max,
-                                              self._fraction)
-            self._row_M[idx], self._row_L[idx], self._row_upa[idx] = M, L, upa
-            if self._row_qf is not None:
-                self._row_qf[idx] = qf
-        if draws.amplitudes is not None:
-            self._ref_rows.set_rows(idx, draws.amplitudes, draws.omegas, draws.phases)
-        if draws.phase is not None:
-            self._phase[idx] = draws.phase
+        x0 = self._rows.start(idx, seeds, x0_rows, 1 + limit)
         self._x[idx] = x0
         self._k[idx] = 0
         self._q[idx] = 0.0
@@ -342,7 +282,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         for key, value in fresh.items():
             self._qstate[key][idx] = value
         k = np.zeros(len(idx), dtype=np.int64)
-        yr = self._yr(k, idx)
+        yr = self._rows.yr(k, idx)
         zeros = np.zeros(len(idx))
         obs = self._observation(x0, yr, k, zeros, idx, None)
         false = np.zeros(len(idx), dtype=np.bool_)
@@ -393,7 +333,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             truncated[idx] = False
         done = terminated | truncated
         self._autoreset = done
-        info = _with_masks(info, np.ones(n, dtype=np.bool_))
+        info = with_masks(info, np.ones(n, dtype=np.bool_))
         if mode is AutoresetMode.SAME_STEP and done.any():
             idx = np.flatnonzero(done)
             final_obs = np.full(n, None, dtype=object)
@@ -405,12 +345,12 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             for key, value in rinfo.items():
                 info[key][idx] = value
             info["final_obs"], info["_final_obs"] = final_obs, done.copy()
-            info["final_info"] = _with_masks(final_info, done.copy())
+            info["final_info"] = with_masks(final_info, done.copy())
             info["_final_info"] = done.copy()
             self._autoreset = np.zeros(n, dtype=np.bool_)
         self._obs = obs
-        if self._traces is not None:
-            self._record(info, np.arange(len(self._traces)))
+        if self._frames is not None:
+            self._record(info, np.arange(len(self._frames.traces)))
         return obs.copy(), reward, terminated, truncated, info
 
     def _step_arrays(self, u: np.ndarray, pending: np.ndarray, any_pending: bool) -> tuple:
@@ -432,7 +372,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
                 queue[:, -1] = q
                 q = applied
             x_in = np.where(pending[:, None], 0.0, self._x) if any_pending else self._x
-            x = self._advance(x_in, q)
+            x = self._rows.advance(x_in, q, self._k)
             self._k += 1
             k = self._k
             ax = np.abs(x)
@@ -441,7 +381,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
                 ok &= ax[:, j] <= self._bound[j]
             diverged = ~ok
             self._x, self._q = x, q
-            yr = self._yr(k, None)
+            yr = self._rows.yr(k)
             x0 = x[:, 0]
             e = np.where(np.isfinite(x0), x0 - yr[0], np.inf)
             t = k * self.dt
@@ -475,34 +415,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             if not pending[i]:
                 obs[i], reward[i], terminated[i], truncated[i], infos[i] = env.step(u[i:i + 1])
         self._k += 1  # pending rows are reset (k = 0) after this step
-        return obs, reward, terminated, truncated, _stack_infos(infos, self._info_dtypes)
-
-    def _advance(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """States after one period with Q(u) and the load disturbance held (the shared kernel)."""
-        dist = self._disturbance
-        d = None
-        if dist["on"]:
-            d = load_disturbance(self._k, self.dt, dist["bias"], dist["amplitude"], dist["omega"],
-                                 self._phase, np.sin)
-        if self._plants is not None:  # one plant per row
-            return self._plants.advance(x, q, d)
-        return self._nominal_integrator.advance(x, q, d)
-
-    def _yr(self, k: np.ndarray, idx: np.ndarray | None) -> np.ndarray:
-        """y_r..y_r^(m) (m+1, len(k)) at t = k dt for sub-environments idx (None: all)."""
-        m, dt = self.order, self.dt
-        if self._ref_kind == "shared":
-            if k.size and k[0] == k[-1] and np.all(k == k[0]):  # in step: one time for all
-                col = self.reference.derivatives_list(int(k[0]) * dt, m)
-                return np.repeat(np.array(col)[:, None], k.size, axis=1)
-            return self.reference.derivatives(k * dt, m)
-        if self._ref_kind == "random":
-            return self._ref_rows.derivatives(k * dt, idx)
-        refs = self._refs if idx is None else [self._refs[i] for i in idx.tolist()]
-        out = np.empty((m + 1, k.size))
-        for j, (ref, kj) in enumerate(zip(refs, k.tolist())):
-            out[:, j] = ref.derivatives_list(kj * dt, m)
-        return out
+        return obs, reward, terminated, truncated, stack_infos(infos, self._info_dtypes)
 
     def _observation(self, x: np.ndarray, yr: np.ndarray, k: np.ndarray, q: np.ndarray,
                      idx: np.ndarray | None, diverged: np.ndarray | None,
@@ -512,8 +425,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         Measurement noise is drawn from each sub-environment's generator (rows in ``skip``,
         about to be reset, draw nothing).
         """
-        if self._noise_cols.size:
-            x = x + self._random.noise(idx, skip)
+        if self._noisy:
+            x = x + self._rows.random.noise(idx, skip)
         entries = observation_entries(x.T, yr, k * self.dt / self.T, q)
         out = np.empty((x.shape[0], len(entries)), dtype=np.float32)
         scale = self._inv_scale
@@ -522,7 +435,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         # Diverged (or noisy) rows: keep the observation finite and inside the space. Only
         # diverged rows can hold NaN; noise can push any row past a bound.
         high = self._obs_high
-        if self._noise_cols.size:
+        if self._noisy:
             np.clip(out, -high, high, out=out)
         if diverged is not None and diverged.any():
             r = np.flatnonzero(diverged)
@@ -531,28 +444,16 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
 
     # --- rendering ------------------------------------------------------------------------
     def _record(self, info: dict[str, Any], idx: np.ndarray, reset: bool = False) -> None:
-        """Append (t, x1, e, u, q) of the rendered sub-envs among idx (info: rows of idx)."""
-        for j, i in enumerate(idx.tolist()):
-            if i < len(self._traces):
-                if reset:
-                    self._traces[i].clear()
-                e = float(info["e"][j])
-                self._traces[i].append(float(info["t"][j]), e + float(info["yr"][j]), e,
-                                       float(info["u"][j]), float(info["q"][j]))
+        self._frames.record(info, idx, reset)
         if self.render_mode == "human":
             self.render()
 
     def _row_plant(self, i: int) -> Any:
         """Sub-environment i's plant in this episode."""
-        if self._envs is not None:
-            return self._envs[i].plant
-        if self._randomized:
-            return ElectromechanicalPlant(self._nominal_params.scaled(self._factors[i]),
-                                          preset=self._env.plant.preset)
-        return self._nominal_integrator.plant
+        return self._envs[i].plant if self._envs is not None else self._rows.plant(i)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """Frames of sub-environments 0..render_envs-1 (see :mod:`predef_env.rendering`).
+        """Frames of sub-environments 0..render_envs-1 (:mod:`predef_env.vector_render`).
 
         ``"rgb_array"``: a tuple of uint8 (H, W, 3) arrays; ``"human"``: shows them in a
         grid (also after every reset and step) and returns None. Reads state only.
@@ -561,25 +462,11 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' to "
                             "the vector env (gym.make_vec(..., render_mode='rgb_array'))")
             return None
-        from predef_env import rendering
-
-        if self._renderer is None:
-            self._renderer = rendering.FrameRenderer(self.T, self.config.reward.band,
-                                                     self.quantizer)
-        frames = tuple(self._renderer.draw(tr, rendering.armature_voltage(self._row_plant(i),
-                                                                          tr.last()[4]))
-                       for i, tr in enumerate(self._traces))
-        if self.render_mode == "rgb_array":
-            return frames
-        if self._window is None:
-            self._window = rendering.HumanWindow(self.metadata["render_fps"])
-        self._window.show(rendering.tile_frames(frames))
-        return None
+        return self._frames.render(self._row_plant)
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
+        if self._frames is not None:
+            self._frames.close()
 
     def resolved_config(self) -> dict[str, Any]:
         """The template single env's resolved config plus num_envs and the autoreset mode."""
@@ -589,41 +476,3 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         out["max_episode_steps"] = self.max_episode_steps
         out["backend"] = self.backend
         return out
-
-
-def _as_autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
-    """An AutoresetMode from itself, its value ("NextStep") or its name ("next_step")."""
-    if isinstance(mode, AutoresetMode):
-        return mode
-    for member in AutoresetMode:
-        if str(mode).replace("_", "").lower() == member.value.lower():
-            return member
-    raise ConfigError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
-                      f"got {mode!r}")
-
-
-def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
-    """Add the ``_key`` masks of Gymnasium's vector info convention (one copy per key)."""
-    out: dict[str, Any] = {}
-    for key, value in info.items():
-        out[key] = value
-        out[f"_{key}"] = mask.copy()
-    return out
-
-
-def _stack_infos(infos: Sequence[dict[str, Any] | None],
-                 dtypes: Mapping[str, Any] = _INFO_DTYPES) -> dict[str, np.ndarray]:
-    """Single-env infos as (n,) arrays of the vector dtypes (None: a zero placeholder row)."""
-    return {key: np.array([0 if inf is None else inf[key] for inf in infos], dtype=dtype)
-            for key, dtype in dtypes.items()}
-
-
-def _scatter(info: dict[str, np.ndarray], idx: np.ndarray, n: int) -> dict[str, np.ndarray]:
-    """Infos of rows idx as (n,) arrays, zero elsewhere (as SyncVectorEnv with reset_mask)."""
-    out = {}
-    for key, value in info.items():
-        full = np.zeros(n, dtype={**_INFO_DTYPES, **_CONSTRAINT_DTYPES}.get(
-            key, np.asarray(value).dtype))
-        full[idx] = value
-        out[key] = full
-    return out

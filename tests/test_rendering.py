@@ -184,9 +184,9 @@ def test_vector_env_human_grid_and_errors(monkeypatch):
     envs.reset(seed=0)
     envs.step(np.zeros((5, 1), dtype=np.float32))
     assert envs.render() is None
-    assert envs._window.screen.get_size() == (1280, 800)  # 2 x 2 grid of 640 x 400
+    assert envs._frames.window.screen.get_size() == (1280, 800)  # 2 x 2 grid of 640 x 400
     envs.close()
-    assert envs._window is None
+    assert envs._frames.window is None
     with pytest.raises(ConfigError, match="render_envs"):
         predef_env.QuantizedElectromechVectorEnv(2, render_mode="rgb_array", render_envs=3)
     plain = predef_env.QuantizedElectromechVectorEnv(2)

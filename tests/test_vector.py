@@ -455,17 +455,17 @@ def test_randomised_reset_distribution():
     n = 2000
     vec = QuantizedElectromechVectorEnv(n, **dict(BASE, **RANDOMISED))
     vec.reset(seed=7)
-    f = vec._factors
+    f = vec._rows.factors
     assert f.shape == (n, 10) and f.min() >= 0.7 and f.max() <= 1.3
     assert abs(f.mean() - 1.0) < 0.01 and abs(f.std() - 0.3 / np.sqrt(3)) < 0.01
-    assert vec._phase.min() >= 0.0 and vec._phase.max() < 2 * np.pi
-    assert abs(vec._phase.mean() - np.pi) < 0.1
-    noise = np.concatenate([vec._random.noise() for _ in range(20)])
+    assert vec._rows.phase.min() >= 0.0 and vec._rows.phase.max() < 2 * np.pi
+    assert abs(vec._rows.phase.mean() - np.pi) < 0.1
+    noise = np.concatenate([vec._rows.random.noise() for _ in range(20)])
     assert noise.shape == (20 * n, 3)
     np.testing.assert_array_equal(noise[:, 2], 0.0)
     np.testing.assert_allclose(noise[:, :2].std(axis=0), [1e-3, 1e-2], rtol=0.02)
     assert np.all(np.abs(noise[:, :2].mean(axis=0)) < [1e-4, 1e-3])
-    yr = vec._yr(np.full(n, 10), None)
+    yr = vec._rows.yr(np.full(n, 10))
     assert yr.shape == (4, n) and np.abs(yr[0]).max() <= 1.0
 
 
