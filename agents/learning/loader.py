@@ -46,7 +46,7 @@ class LearnedPolicy:
         self.residual = bool(resolved["residual_agent"])
         self.keep = np.asarray(resolved["feature_indices"], dtype=np.int64)
         self.obs_dim = int(resolved["obs_dim"])
-        self._actor = deterministic_actor(model)
+        self._actor = deterministic_actor(model) if resolved.get("backend", "sb3") == "sb3" else None
         if self.residual:
             r = resolved["residual_resolved"]
             self.scale = float(r["scale"])
@@ -102,7 +102,7 @@ class LearnedPolicy:
             ub, _ = self.base_policy.predict(raw, state=None, episode_start=es, deterministic=True)
             u_base = np.asarray(ub, dtype=np.float64).reshape(-1, 1)
         feat = self.features(obs2, u_base)
-        if deterministic:
+        if deterministic and self._actor is not None:
             a = self._actor(feat)
         else:
             a, _ = self.model.predict(feat, deterministic=False)
@@ -137,8 +137,9 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
     vn_file = path / ("vecnormalize.pkl" if which == "final" else "vecnormalize_best.pkl")
     if not model_file.is_file():
         raise ConfigError(f"no {model_file.name} in {path}")
-    cls = algo_class(resolved["algo"])
-    model = cls.load(model_file, device="cpu")
+    backend = resolved.get("backend", "sb3")
+    cls = algo_class(resolved["algo"], backend)
+    model = cls.load(model_file, **({"device": "cpu"} if backend == "sb3" else {}))
     vecnormalize = None
     if vn_file.is_file():
         with vn_file.open("rb") as fh:

@@ -32,18 +32,37 @@ _ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "Lea
                 "gelu": "GELU", "silu": "SiLU"}
 
 
-def algo_class(algo: str) -> type:
-    """The Stable-Baselines3 class of ``algo`` (a key of :data:`~agents.learning.config.ALGOS`)."""
+# backend (``predef train --backend``) -> the module holding PPO, SAC, TD3 with SB3's API
+BACKENDS: dict[str, str] = {"sb3": "stable_baselines3", "sbx": "sbx"}
+
+
+def algo_class(algo: str, backend: str = "sb3") -> type:
+    """The class of ``algo`` (a key of :data:`~agents.learning.config.ALGOS`) in ``backend``
+    (:data:`BACKENDS`: ``sb3`` Stable-Baselines3, ``sbx`` its JAX port sbx-rl, the extra ``sbx``)."""
     if algo not in ALGOS:
         raise ConfigError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
-    return getattr(importlib.import_module("stable_baselines3"), ALGOS[algo])
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
+    try:
+        module = importlib.import_module(BACKENDS[backend])
+    except ImportError as exc:
+        raise ConfigError(f"backend {backend!r} needs sbx-rl: pip install 'predef-env[sbx]' "
+                          f"({exc})") from exc
+    return getattr(module, ALGOS[algo])
 
 
-def _policy_kwargs(pk: Mapping[str, Any] | None) -> dict[str, Any]:
-    import torch.nn as nn
-
+def _policy_kwargs(pk: Mapping[str, Any] | None, backend: str = "sb3") -> dict[str, Any]:
     pk = dict(pk or {})
     act = pk.get("activation_fn")
+    if isinstance(act, str) and backend == "sbx":  # flax.linen functions: nn.tanh, nn.relu, ...
+        import flax.linen as fnn
+
+        if not hasattr(fnn, act.lower()):
+            raise ConfigError(f"unknown activation_fn {act!r} for backend sbx")
+        pk["activation_fn"] = getattr(fnn, act.lower())
+        return pk
+    import torch.nn as nn
+
     if isinstance(act, str):
         name = _ACTIVATIONS.get(act.lower(), act)
         if not hasattr(nn, name):
@@ -62,14 +81,18 @@ def hyperparams(cfg: Mapping[str, Any], residual: bool) -> dict[str, Any]:
 
 
 def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
-               tb_dir: str | None = None, verbose: int = 0):
-    """The SB3 model of a (loaded) train config on ``venv``; residual agents zero-initialised."""
+               tb_dir: str | None = None, verbose: int = 0, backend: str = "sb3"):
+    """The SB3 (or sbx) model of a (loaded) train config on ``venv``; residual agents
+    zero-initialised (sb3 only: the zero final layer is set on the torch modules)."""
     from stable_baselines3.common.noise import NormalActionNoise
 
     algo = cfg["algo"]
     hp = hyperparams(cfg, residual)
     policy = hp.pop("policy", "MlpPolicy")
-    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
+    if residual and backend != "sb3":
+        raise ConfigError(f"--residual needs backend sb3 (the zero-initialised actor is set on "
+                          f"torch modules), got backend {backend!r}")
+    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"), backend)
     noise_type = hp.pop("noise_type", None)
     noise_std = hp.pop("noise_std", None)
     if residual and cfg["residual"].get("noise_std") is not None and algo == "td3":
@@ -79,8 +102,9 @@ def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
             raise ConfigError(f"noise_type must be 'normal', got {noise_type!r}")
         n = venv.action_space.shape[0]
         hp["action_noise"] = NormalActionNoise(np.zeros(n), float(noise_std) * np.ones(n))
-    cls = algo_class(algo)
-    model = cls(policy, venv, seed=seed, tensorboard_log=tb_dir, verbose=verbose, device="cpu", **hp)
+    cls = algo_class(algo, backend)
+    device = {"device": "cpu"} if backend == "sb3" else {}
+    model = cls(policy, venv, seed=seed, tensorboard_log=tb_dir, verbose=verbose, **device, **hp)
     if residual and cfg["residual"].get("zero_init", True):
         zero_init_final_layer(model, cfg["residual"].get("log_std_init"))
     return model

@@ -6,14 +6,14 @@ algo: ppo
 description: "PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a)"
 run_config: ../dawson1994.yaml   # env (plant dawson1994, hysteresis quantizer, dt 0.01 s) + controller
 n_timesteps: 60000
-n_envs: 4                        # DummyVecEnv copies (the env step is cheap; PPO wants batches)
+n_envs: 64                       # rows of the batched vector env (QuantizedElectromechVectorEnv)
 env_overrides:
   t_final: 25.0                  # s; training episodes end 5 s after T_j (evaluation: the full 40 s)
 eval_env_overrides: {}
 obs_exclude: [t_over_T]          # time-invariant policy (see agents/learning/training.py docstring)
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
 eval:
-  freq: 10000                    # env steps between EvalCallback evaluations
+  freq: 20000                    # env steps between EvalCallback evaluations (~1 s each: 4000 steps)
   n_episodes: 3                  # held-out seeds 100000.. (full 40 s episodes)
 checkpoint_freq: 50000
 torch_threads: 1                 # shared 2-core machine
@@ -28,9 +28,13 @@ residual:
   hyperparams: {}
 hyperparams:
   policy: MlpPolicy
-  n_steps: 512                   # per env -> 2048 samples per update
-  batch_size: 128
-  n_epochs: 10
+  # Speed (issue 11): 64 envs x 64 steps = 4096 samples per update (was 4 x 512 = 2048), and
+  # minibatches of 1024 for 5 epochs: 20 gradient steps per update instead of 160, i.e. 16x
+  # fewer per sample. A 0.64 s rollout per env is shorter than the 1 s horizon (gamma), so
+  # GAE bootstraps from the value function there (SB3 does, as for any truncated rollout).
+  n_steps: 64                    # per env -> 4096 samples per update
+  batch_size: 1024
+  n_epochs: 5
   learning_rate: 3.0e-4
   gamma: 0.99                    # 1 s horizon at dt = 0.01 s
   gae_lambda: 0.95

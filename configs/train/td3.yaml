@@ -5,7 +5,7 @@ algo: td3
 description: "TD3, from scratch (u = u_limit a) or residual (u = u_base + scale a)"
 run_config: ../dawson1994.yaml
 n_timesteps: 15000
-n_envs: 1
+n_envs: 4                        # rows of the batched vector env
 env_overrides:
   t_final: 25.0                  # s; evaluation uses the full 40 s
 eval_env_overrides: {}
@@ -36,8 +36,11 @@ hyperparams:
   learning_starts: 1000
   tau: 0.005
   gamma: 0.99
-  train_freq: 1
-  gradient_steps: 1
+  # Speed (issue 11): 4 envs, one vector step (4 transitions) then 2 gradient steps: an
+  # update-to-data ratio of 0.5 instead of 1 (fewer gradient steps per env step buys speed;
+  # SB3's defaults are 1 env, train_freq 1, gradient_steps 1).
+  train_freq: 1                  # vector steps (4 transitions each)
+  gradient_steps: 2
   policy_delay: 2
   target_policy_noise: 0.2
   target_noise_clip: 0.5

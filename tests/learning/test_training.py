@@ -18,7 +18,7 @@ RUN = ROOT / "configs" / "dawson1994.yaml"
 
 # Tiny, fast settings for the smoke runs: 1 s episodes, 8x8 networks, short warm-ups.
 TINY = {
-    "env_overrides": {"t_final": 1.0},
+    "env_overrides": {"t_final": 1.0, "predefined_time": 0.5},
     "eval_env_overrides": {"t_final": 1.0},
     "eval.freq": 100,
     "eval.n_episodes": 1,
@@ -26,7 +26,7 @@ TINY = {
     "residual.warmup_steps": 50,
 }
 TINY_ALGO = {
-    "ppo": {"n_envs": 2, "hyperparams.n_steps": 64, "hyperparams.batch_size": 32,
+    "ppo": {"n_envs": 4, "hyperparams.n_steps": 64, "hyperparams.batch_size": 32,
             "hyperparams.n_epochs": 2, "hyperparams.policy_kwargs.net_arch": [8, 8]},
     "sac": {"hyperparams.learning_starts": 50, "hyperparams.batch_size": 32,
             "hyperparams.buffer_size": 1000, "hyperparams.policy_kwargs.net_arch": [8, 8],
@@ -82,7 +82,7 @@ def test_zero_residual_reproduces_analytic_controller_bit_for_bit(include_base, 
 
 
 def test_residual_wrapper_spaces_info_and_base_calls():
-    cfg, env, ctl = _env_and_controller(t_final=0.5)
+    cfg, env, ctl = _env_and_controller(t_final=0.5, predefined_time=0.5)
     calls, etas = [], []
     predict = ctl.predict
 
@@ -144,7 +144,7 @@ def test_residual_agent_initial_action_is_exactly_zero(algo):
     from agents.learning.envs import build_env
     from agents.learning.model import check_zero_initial_action, make_model
 
-    cfg = load_train_config(algo, overrides={"env_overrides": {"t_final": 1.0},
+    cfg = load_train_config(algo, overrides={"env_overrides": {"t_final": 1.0, "predefined_time": 1.0},
                                              "hyperparams.policy_kwargs.net_arch": [16, 16]})
     venv = VecNormalize(DummyVecEnv([lambda: build_env(cfg, residual=True)]))
     model = make_model(cfg, True, venv, seed=1)
@@ -165,6 +165,7 @@ def _tiny(algo: str, **extra) -> dict:
     return {**TINY, **TINY_ALGO[algo], **extra}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("residual", [False, True], ids=["scratch", "residual"])
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
@@ -184,7 +185,7 @@ def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
     if residual:
         assert summary["initial_max_abs_action"] == 0.0
 
-    cfg, env, _ = _env_and_controller(t_final=0.3)
+    cfg, env, _ = _env_and_controller(t_final=0.3, predefined_time=0.3)
     policy = load_policy_dir(out, env)
     assert isinstance(policy, Policy)
     traj = run_episode(env, policy, seed=5)
@@ -202,6 +203,7 @@ def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
     assert best.predict(obs[0])[0].shape == (1,)
 
 
+@pytest.mark.slow
 def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path):
     """Actor held for the whole run (warm-up > timesteps): the saved agent, normalisation and
     all, still acts exactly as the analytic controller over a full 40 s episode."""

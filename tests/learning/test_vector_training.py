@@ -1,0 +1,180 @@
+"""Training on the batched vector env (agents/learning/vec_envs.py) and batched evaluation.
+
+* the vector wrappers reproduce the single-env stack row by row (residual with a = 0, across
+  an autoreset; rescaled actions; selected observations);
+* a trained agent evaluated in one vector env (one batched predict per step) gives the rows
+  of the per-episode path to 1e-9, and ``evaluate`` needs no run config for a model dir;
+* Ctrl-C during ``predef train`` saves the last checkpoint and says where;
+* ``--backend sbx`` when sbx-rl (the optional extra ``sbx``) is installed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from agents.learning.config import load_train_config
+from agents.learning.envs import build_env
+from tests.conftest import ROOT
+from tests.learning.test_training import STEPS, _tiny
+
+SHORT = {"env_overrides": {"t_final": 1.0, "predefined_time": 0.5}}
+
+
+def _vec_and_single(residual: bool, n: int = 3):
+    from agents.learning.vec_envs import build_vec_env
+
+    cfg = load_train_config("ppo", overrides=SHORT)
+    venv = build_vec_env(cfg, residual, n)
+    singles = [build_env(cfg, residual) for _ in range(n)]
+    return venv, singles
+
+
+@pytest.mark.parametrize("residual", [True, False], ids=["residual", "scratch"])
+def test_vector_stack_matches_single_env_stack_row_by_row(residual):
+    """Same seeds and actions: the vector stack's observations, rewards and dones are those
+    of n single-env stacks, through an episode end (row resets, base controller re-armed)."""
+    n, seed = 3, 11
+    venv, singles = _vec_and_single(residual, n)
+    venv.seed(seed)
+    obs = venv.reset()
+    single_obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
+    np.testing.assert_allclose(obs, np.stack(single_obs), rtol=1e-6, atol=1e-6)
+    rng = np.random.default_rng(0)
+    steps = singles[0].unwrapped.n_steps + 30  # past the first episode end
+    for _ in range(steps):
+        a = (rng.uniform(-0.3, 0.3, (n, 1)) if not residual else np.zeros((n, 1))).astype(np.float32)
+        obs, reward, done, infos = venv.step(a)
+        for i, env in enumerate(singles):
+            o, r, term, trunc, _ = env.step(a[i])
+            assert done[i] == (term or trunc)
+            if term or trunc:
+                np.testing.assert_allclose(infos[i]["terminal_observation"], o, rtol=1e-6, atol=1e-6)
+                o, _ = env.reset()
+            np.testing.assert_allclose(obs[i], o, rtol=1e-6, atol=1e-6)
+            assert reward[i] == pytest.approx(r, rel=1e-6, abs=1e-9)
+    assert venv.observation_space == singles[0].observation_space
+
+
+# --- trained agents: batched evaluation = per-episode evaluation ------------------------------
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A residual PPO agent and a from-scratch SAC agent, tiny budgets (vector training path)."""
+    from agents.learning.training import train
+
+    out = {}
+    for algo, residual in (("ppo", True), ("sac", False)):
+        d = tmp_path_factory.mktemp(f"{algo}_{residual}")
+        summary = train(algo, residual=residual, timesteps=STEPS[algo], seed=0, out=d,
+                        overrides=_tiny(algo), progress_bar=False)
+        assert summary["n_envs"] == load_train_config(algo, overrides=_tiny(algo))["n_envs"]
+        out[algo] = d
+    return out
+
+
+def _assert_rows_equal(rows_a, rows_b):
+    assert len(rows_a) == len(rows_b)
+    for a, b in zip(rows_a, rows_b):
+        assert a.keys() == b.keys()
+        for key in a:
+            va, vb = float(a[key]), float(b[key])
+            if math.isfinite(va):
+                assert vb == pytest.approx(va, rel=1e-9, abs=1e-9), key
+            else:
+                assert va == vb, key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_batched_evaluation_equals_per_episode(trained, algo):
+    from agents.experiments.evaluate import default_run_config, evaluate_episodes
+
+    run, path = default_run_config(None, [str(trained[algo])])
+    _, per_episode, _ = evaluate_episodes(str(trained[algo]), run, 6, 3, False, path, False, False)
+    _, batched, _ = evaluate_episodes(str(trained[algo]), run, 6, 3, False, path, False, True)
+    _assert_rows_equal(per_episode, batched)
+    assert len({r["seed"] for r in batched}) == 6
+
+
+@pytest.mark.slow
+def test_evaluate_and_compare_need_no_config_for_a_model_dir(trained, tmp_path):
+    from agents.cli import main
+
+    d = str(trained["ppo"])
+    assert main(["evaluate", "--policy", d, "--episodes", "3", "--out", str(tmp_path / "ev")]) == 0
+    assert (tmp_path / "ev" / "summary.json").is_file()
+    assert main(["compare", "--policies", f"agent={d}", "analytic", "--episodes", "2",
+                 "--out", str(tmp_path / "cmp")]) == 0
+    assert (tmp_path / "cmp" / "table.md").is_file()
+    assert main(["montecarlo", "--policy", d, "--n", "4", "--no-plots",
+                 "--out", str(tmp_path / "mc")]) == 0
+
+
+@pytest.mark.slow
+def test_batched_montecarlo_matches_per_episode_runs(trained):
+    """run_batch (montecarlo's loop) with a learned policy: the error trace of each row is
+    that of a per-episode run from the same start state."""
+    from agents.experiments.batch import run_batch
+    from agents.experiments.evaluate import default_run_config
+    from agents.experiments.rollout import run_episode
+    from agents.learning.loader import load_policy_dir
+    from agents.run_config import make_env
+
+    run, _ = default_run_config(None, [str(trained["ppo"])])
+    x0 = np.array([[0.1, 0.0, 0.0], [-0.2, 0.1, 0.0], [0.05, 0.0, 0.3]])
+    seeds = [5, 6, 7]
+    res = run_batch(run, x0, seeds=seeds, policy_spec=str(trained["ppo"]))
+    for i in range(3):
+        env = make_env(run)
+        traj = run_episode(env, load_policy_dir(trained["ppo"], env), seed=seeds[i], x0=x0[i])
+        np.testing.assert_allclose(res.e[i, :len(traj.e) - 1], traj.e[1:], rtol=1e-9, atol=1e-9)
+
+
+# --- Ctrl-C --------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_ctrl_c_saves_the_last_checkpoint_and_says_where(tmp_path):
+    out = tmp_path / "run"
+    args = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))",
+            "train", "--algo", "sac", "--timesteps", "1000000", "--out", str(out), "--no-progress-bar",
+            "--set", "hyperparams.learning_starts=50", "--set", "hyperparams.policy_kwargs.net_arch=[8,8]",
+            "--set", "hyperparams.batch_size=32", "--set", "eval.freq=1000000"]
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.time() + 120
+    while not (out / "resolved_config.yaml").is_file() and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(3.0)  # inside model.learn
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    saved = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert saved, err
+    assert str(saved[-1]) in err and "interrupted" in err
+    from agents.learning.checkpoints import latest_checkpoint
+
+    ckpt = latest_checkpoint(out)
+    assert ckpt is not None and ckpt.model == saved[-1] and ckpt.vecnormalize is not None
+
+
+# --- optional backend -------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_sbx_backend_trains_and_loads(algo, tmp_path):
+    pytest.importorskip("sbx", reason="sbx-rl is the optional extra 'sbx' (pip install predef-env[sbx])")
+    from agents.learning.loader import load_policy_dir
+    from agents.learning.training import train
+
+    summary = train(algo, residual=False, timesteps=STEPS[algo], seed=0, out=tmp_path,
+                    overrides=_tiny(algo), progress_bar=False, backend="sbx")
+    assert summary["backend"] == "sbx" and summary["timesteps"] >= STEPS[algo]
+    policy = load_policy_dir(tmp_path)
+    obs = np.zeros((2, policy.obs_dim), dtype=np.float32)
+    action, _ = policy.predict(obs)
+    assert action.shape == (2, 1) and np.all(np.isfinite(action))
