@@ -130,6 +130,12 @@ def open_study(storage: Any, name: str, record: Mapping[str, Any], direction: st
     """
     optuna = import_optuna()
     record = dict(record)
+    if not create:
+        study = existing_study(storage, name)
+        if study is None:
+            raise ConfigError(f"no study {name!r} in this storage")
+        check_record(study, record)
+        return study, False
     try:
         study = optuna.create_study(study_name=name, storage=storage, direction=direction,
                                     sampler=sampler, pruner=pruner, load_if_exists=False)
@@ -137,8 +143,6 @@ def open_study(storage: Any, name: str, record: Mapping[str, Any], direction: st
         return study, True
     except optuna.exceptions.DuplicatedStudyError:
         pass
-    if not create:
-        raise ConfigError(f"no study {name!r} in this storage")
     study = optuna.load_study(study_name=name, storage=storage, sampler=sampler, pruner=pruner)
     check_record(study, record)
     return study, False
