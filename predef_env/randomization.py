@@ -135,6 +135,8 @@ class SubEnvRandomness:
         expo = np.empty((k, c))
         raw_phase = np.empty(k) if self._random_phase else None
         noisy = bool(self.noise_cols.size)
+        if noisy:
+            self._left[rows] = max_observations
         for j, i in enumerate(rows.tolist()):
             rng = self.generators[i]
             if noisy:
@@ -147,8 +149,8 @@ class SubEnvRandomness:
                 references[i].reset(rng)
             if raw_phase is not None:
                 raw_phase[j] = rng.random()
-        if noisy:
-            self._left[rows] = max_observations
+            if noisy:  # the episode's first block of noise: the next numbers drawn
+                self._refill(i)
         u = low + (high - low) * raw
         x0 = u[:, :m] if m else None
         factors = u[:, m:m + n_f] if n_f else None
