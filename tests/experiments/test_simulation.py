@@ -40,8 +40,6 @@ def _check_outputs(out: Path) -> dict:
 @pytest.mark.parametrize("name", RUN_CONFIGS)
 def test_simulate_cli_writes_every_file(tmp_path: Path, name: str, capsys) -> None:
     config = ROOT / "configs" / name
-    if not config.exists():
-        pytest.skip(f"{name} not written yet")
     out = tmp_path / name.removesuffix(".yaml")
     rc = main(["simulate", "--config", str(config), "--out", str(out), "--t-final", "1.0",
                "--no-progress"])
