@@ -114,8 +114,11 @@ class BatchResult:
 
 def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = None,
               seeds: Sequence[int] | None = None, policy_spec: str | Any = "analytic",
-              band: float | None = None, vector: str = "auto") -> BatchResult:
+              band: float | None = None, vector: str = "auto",
+              progress: bool = False) -> BatchResult:
     """Step N closed loops together from start states ``x0`` (N, m) until t_final.
+
+    ``progress``: a bar over the control steps (on a terminal only, :mod:`agents.progress`).
 
     The policy's ``predict`` gets the (N, obs_dim) observation; a policy with an ``eta_hat``
     attribute (the adaptive controllers) starts from ``eta_hat0`` (N, m) when given, else
@@ -147,8 +150,14 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
     alive = np.ones(n, dtype=bool)
     diverged = np.zeros(n, dtype=bool)
     state = None
-    with np.errstate(over="ignore", invalid="ignore"):
+    levels = getattr(env1.quantizer, "has_levels", True)  # no quantizer: no switches
+    from agents.progress import progress_bar  # noqa: PLC0415
+
+    bar = progress_bar(total=n_steps, desc=f"{n} runs", unit="step", enabled=progress)
+    with np.errstate(over="ignore", invalid="ignore"), bar:
         for k in range(n_steps):
+            if k % 100 == 0:
+                bar.update(min(100, n_steps - k))
             action, state = policy.predict(obs, state=state, episode_start=None, deterministic=True)
             action = np.asarray(action, dtype=np.float32).reshape(n, 1)
             obs, _, term, trunc, infos = venv.step(action)
@@ -159,7 +168,7 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
             peak = np.where(alive, np.maximum(peak, np.where(np.isnan(u), np.inf, u)), peak)
             energy += np.where(alive, u * u * dt, 0.0)
             if q_prev is not None:
-                switches += alive & (q != q_prev)
+                switches += alive & (q != q_prev) & levels
             q_prev = q
             diverged |= alive & np.asarray(infos["diverged"], dtype=bool)
             alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))

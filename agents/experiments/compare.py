@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from agents.cli import command
-from agents.experiments._io import write_csv, write_json
 from agents.experiments.evaluate import (
     add_batching,
     add_optional_config_and_out,
@@ -27,6 +26,7 @@ from agents.experiments.evaluate import (
     evaluate_episodes,
 )
 from agents.experiments.plots import plot_compare
+from agents.outputs import check_run_dir, run_directory, write_csv, write_json
 from agents.policy import policy_label, split_label
 from agents.run_config import RunConfig
 from predef_env.config import ConfigError
@@ -63,7 +63,8 @@ def format_value(v: float, f: str) -> str:
 
 def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
             out: str | Path | None = None, episodes: int = 10, seed: int = 0,
-            fixed_x0: bool = False, batched: bool | None = None) -> list[dict[str, Any]]:
+            fixed_x0: bool = False, batched: bool | None = None, overwrite: bool = False,
+            progress: bool = False) -> list[dict[str, Any]]:
     """Evaluate several policies on the same seeded episodes; one table, overlaid plots.
 
     Writes ``table.md`` and ``table.csv`` (one row per policy: means over episodes of IAE,
@@ -73,31 +74,35 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
     (``policy`` plus the summary statistics, unformatted). ``run_cfg`` None: the first
     trained-model directory's own (:func:`~agents.experiments.evaluate.default_run_config`).
     ``batched``: as for :func:`~agents.experiments.evaluate.evaluate` (None: trained-model
-    directories batched, the others per episode).
+    directories batched, the others per episode). ``out`` is refused before computing if it
+    holds files (unless ``overwrite``) and written through :func:`agents.outputs.run_directory`;
+    ``progress``: a bar over each policy's episodes (on a terminal only).
     """
+    if out is not None:
+        check_run_dir(out, overwrite)
     run_cfg, path = default_run_config(run_cfg, list(policies))
     if not policies:
         raise ConfigError("compare needs at least one policy")
     labels = [policy_label(p) for p in policies]
     if len(set(labels)) != len(labels):
         raise ConfigError(f"policy labels must be unique, got {labels}; use LABEL=SPEC")
-    rows, trajs = [], {}
-    out = None if out is None else Path(out)
+    rows, trajs, files = [], {}, []
     for spec, label in zip(policies, labels):
         summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True,
-                                                    batched)
+                                                    batched, progress)
         trajs[label] = first
         rows.append({"policy": label, "policy_spec": split_label(spec)[1],
                      **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
                      "IAE cvar10": summary["iae"]["cvar10"]})
-        if out is not None:
-            write_csv(ep_rows, out / label / "episodes.csv")
-            write_json(summary, out / label / "summary.json")
+        files.append((label, ep_rows, summary))
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        write_csv(rows, out / "table.csv")
-        (out / "table.md").write_text(compare_markdown(rows, episodes, seed, path, run_cfg.band))
-        plot_compare(trajs, run_cfg.band, out)
+        with run_directory(out, overwrite) as tmp:
+            for label, ep_rows, summary in files:
+                write_csv(ep_rows, tmp / label / "episodes.csv")
+                write_json(summary, tmp / label / "summary.json")
+            write_csv(rows, tmp / "table.csv")
+            (tmp / "table.md").write_text(compare_markdown(rows, episodes, seed, path, run_cfg.band))
+            plot_compare(trajs, run_cfg.band, tmp)
     return rows
 
 
@@ -151,7 +156,7 @@ def _add_compare(p: argparse.ArgumentParser) -> None:
 @command("compare", "compare policies on the same episodes: table.md/.csv and overlaid plots")(_add_compare)
 def _run_compare(args: argparse.Namespace) -> int:
     rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0,
-                   args.batched)
+                   args.batched, overwrite=args.overwrite, progress=not args.quiet)
     run_cfg, path = default_run_config(args.config, args.policies)
     print(compare_markdown(rows, args.episodes, args.seed, path, run_cfg.band), end="")
     return 0

@@ -19,17 +19,19 @@ Units: t, T_j, settling times in s; e and the band in rad; u, Q(u) in rad/s^3 (u
 from __future__ import annotations
 
 import argparse
+import contextlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.cli import command
-from agents.experiments._io import write_csv, write_json
+from agents.cli import add_out, command
 from agents.experiments.metrics import summarize
 from agents.experiments.rollout import Trajectory, run_episode
+from agents.outputs import run_directory, write_csv, write_json
 from agents.policy import load_policy, policy_label, split_label
+from agents.progress import progress_bar
 from agents.run_config import RunConfig, controller_dict, make_env, resolve_run_config
 from predef_env.config import ConfigError
 from predef_env.tasks import normalized_score, reference_returns
@@ -74,7 +76,7 @@ def batched_by_default(spec: str) -> bool:
 
 
 def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
-                  keep_first: bool, batched: bool | None = None
+                  keep_first: bool, batched: bool | None = None, progress: bool = False
                   ) -> tuple[list[dict[str, Any]], list[str], Trajectory | None]:
     """Rows (seed, x0, metrics) of ``episodes`` seeded episodes, and the first trajectory.
 
@@ -100,7 +102,9 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
         trajs = run_episodes_batched(run_cfg, policy, seeds, x0)
     else:
         trajs = (run_episode(env, policy, seed=s, x0=x0) for s in seeds)
+    bar = progress_bar(total=episodes, desc=policy_label(spec), unit="episode", enabled=progress)
     for i, (s, traj) in enumerate(zip(seeds, trajs)):
+        bar.update(1)
         met = traj.metrics(run_cfg.band)
         if scored:  # an RL id: the D4RL-style score of the episode return
             met["normalized_score"] = normalized_score(run_cfg.env_id, met["return"])
@@ -111,12 +115,14 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
         rows.append(row)
         if keep_first and i == 0:
             first = traj
+    bar.close()
     return rows, names, first
 
 
 def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, episodes: int = 20,
              seed: int = 0, out: str | Path | None = None, fixed_x0: bool = False,
-             batched: bool | None = None) -> dict[str, Any]:
+             batched: bool | None = None, overwrite: bool = False,
+             progress: bool = False) -> dict[str, Any]:
     """Evaluate one policy on seeded episodes; returns (and writes to ``out``) the summary.
 
     Args:
@@ -131,6 +137,9 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
             start-state distribution (references and parameter draws stay seeded).
         batched: all episodes in one vector env with one batched predict per step (None:
             for trained-model directories; see :func:`batched_by_default`). Same results.
+        overwrite: replace an ``out`` that already holds files (else a ConfigError before
+            running); ``out`` is written through :func:`agents.outputs.run_directory`.
+        progress: a progress bar over episodes (on a terminal only).
 
     Returns the summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
     :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
@@ -139,12 +148,12 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
     ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
     """
     run_cfg, path = default_run_config(run_cfg, [policy_spec])
-    summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path, False,
-                                         batched)
-    if out is not None:
-        out = Path(out)
-        write_csv(rows, out / "episodes.csv")
-        write_json(summary, out / "summary.json")
+    with (contextlib.nullcontext() if out is None else run_directory(out, overwrite)) as tmp:
+        summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path,
+                                             False, batched, progress)
+        if tmp is not None:
+            write_csv(rows, tmp / "episodes.csv")
+            write_json(summary, tmp / "summary.json")
     return summary
 
 
@@ -166,8 +175,10 @@ def default_run_config(run_cfg: RunConfig | str | Path | None, specs: list[str]
 
 
 def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
-                      path: str | None, keep_first: bool, batched: bool | None = None):
-    rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first, batched)
+                      path: str | None, keep_first: bool, batched: bool | None = None,
+                      progress: bool = False):
+    rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first, batched,
+                                       progress)
     summary: dict[str, Any] = {"policy": policy_label(spec), "policy_spec": split_label(spec)[1],
                                "config": path, "n_episodes": episodes, "seed": seed,
                                "band": run_cfg.band, "fixed_x0": fixed_x0, "metrics": names}
@@ -181,10 +192,12 @@ def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, f
 
 def add_optional_config_and_out(p: argparse.ArgumentParser) -> None:
     """``--config`` (optional: a trained-model directory brings its own) and ``--out``."""
-    p.add_argument("--config", default=None,
-                   help="run config YAML (default: a trained-model policy directory's own "
-                        "resolved_config.yaml)")
-    p.add_argument("--out", required=True, help="output folder")
+    from agents.arguments import run_config_arg
+
+    p.add_argument("--config", default=None, type=run_config_arg,
+                   help="run config YAML or shipped name (default: a trained-model policy "
+                        "directory's own resolved_config.yaml)")
+    add_out(p)
 
 
 def add_batching(p: argparse.ArgumentParser) -> None:
@@ -211,7 +224,7 @@ def _add_evaluate(p: argparse.ArgumentParser) -> None:
 @command("evaluate", "evaluate a policy on seeded episodes: episodes.csv and summary.json")(_add_evaluate)
 def _run_evaluate(args: argparse.Namespace) -> int:
     s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0,
-                 batched=args.batched)
+                 batched=args.batched, overwrite=args.overwrite, progress=not args.quiet)
     score = (f", normalized score {s['normalized_score']['mean']:.1f}"
              if "normalized_score" in s else "")
     print(f"{s['policy']}: IAE mean {s['iae']['mean']:.4g} rad s, settled by T_j "

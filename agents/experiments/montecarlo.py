@@ -13,19 +13,19 @@ initial state), ``start_states.npy``, ``timing.json`` and three PNGs
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents.arguments import existing_file
 from agents.cli import command
-from agents.experiments._io import write_json
 from agents.experiments.batch import run_batch
 from agents.experiments.evaluate import add_optional_config_and_out, default_run_config, episode_seeds
 from agents.experiments.metrics import summarize
 from agents.experiments.plots import plot_montecarlo
+from agents.outputs import check_run_dir, read_json, run_directory, write_json
 from agents.policy import policy_label
 from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
@@ -118,7 +118,8 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
                band: float | None = None, policy_spec: str = "analytic",
                norm_range: tuple[float, float] = NORM_RANGE,
                eta_range: tuple[float, float] | None = ETA_RANGE,
-               vector: str = "auto", plots: bool = True) -> dict[str, Any]:
+               vector: str = "auto", plots: bool = True, overwrite: bool = False,
+               progress: bool = False) -> dict[str, Any]:
     """Monte Carlo check of the settling-time claim; returns (and writes) the summary.
 
     Start states: from ``x0_file`` (:func:`load_x0_file`, input order kept) or ``n`` draws
@@ -138,6 +139,8 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
     (:func:`~agents.experiments.evaluate.default_run_config`); learned policies run batched
     like the analytic one (one ``predict`` on all N observations per step).
     """
+    if out is not None:
+        check_run_dir(out, overwrite)  # refused before computing
     run_cfg, path = default_run_config(run_cfg, [policy_spec])
     env1 = make_env(run_cfg)
     m, T = env1.order, env1.T
@@ -154,7 +157,7 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
                   "x0 file columns" if x0_file is not None else
                   f"uniform [{eta_range[0]:g}, {eta_range[1]:g}] per component")
     seeds = episode_seeds(seed, n)
-    res = run_batch(run_cfg, x0, eta0, seeds, policy_spec, band, vector)
+    res = run_batch(run_cfg, x0, eta0, seeds, policy_spec, band, vector, progress=progress)
     ts = res.settling_time
     frac = float(np.mean(ts <= T))
     n_div = int(res.diverged.sum())
@@ -179,16 +182,22 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
         "backend": res.backend,
     }
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(summary, out / "summary.json")
-        write_json({"wall_s": res.wall_s, "n": int(n), "n_steps": int(res.t.size),
-                    "backend": res.backend}, out / "timing.json")
-        cols = [x0] if eta0 is None else [x0, eta0]
-        np.save(out / "start_states.npy", np.column_stack(cols))
-        if plots:
-            plot_montecarlo(summary, env1.n_steps * env1.dt, out)
+        with run_directory(out, overwrite) as out:
+            _write_montecarlo(out, summary, res, x0, eta0, env1.n_steps * env1.dt, plots)
     return summary
+
+
+def _write_montecarlo(out: Path, summary: dict[str, Any], res: Any, x0: np.ndarray,
+                      eta0: np.ndarray | None, t_final: float, plots: bool) -> None:
+    """Write the Monte Carlo files into ``out`` (see :func:`montecarlo`)."""
+    n = summary["n"]
+    write_json(summary, out / "summary.json")
+    write_json({"wall_s": res.wall_s, "n": int(n), "n_steps": int(res.t.size),
+                "backend": res.backend}, out / "timing.json")
+    cols = [x0] if eta0 is None else [x0, eta0]
+    np.save(out / "start_states.npy", np.column_stack(cols))
+    if plots:
+        plot_montecarlo(summary, t_final, out)
 
 
 # ---------------------------------------------------------------------------------- CLI
@@ -198,7 +207,7 @@ def _add_montecarlo(p: argparse.ArgumentParser) -> None:
     add_optional_config_and_out(p)
     p.add_argument("--n", type=int, default=1000, help="number of random start states")
     p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
-    p.add_argument("--x0-file", default=None,
+    p.add_argument("--x0-file", default=None, type=existing_file,
                    help=".npy/.csv of shape (n, 3) (x0) or (n, 6) (x0, eta_hat0); replaces --n")
     p.add_argument("--band", type=float, default=None, help="settling band, rad (default: config)")
     p.add_argument("--policy", default="analytic", help="policy spec (batched predict needed)")
@@ -213,7 +222,8 @@ def _add_montecarlo(p: argparse.ArgumentParser) -> None:
 def _run_montecarlo(args: argparse.Namespace) -> int:
     s = montecarlo(args.config, args.n, args.seed, args.x0_file, args.out, band=args.band,
                    policy_spec=args.policy, norm_range=tuple(args.norm_range),
-                   eta_range=tuple(args.eta_range), plots=not args.no_plots)
-    timing = json.loads((Path(args.out) / "timing.json").read_text())
+                   eta_range=tuple(args.eta_range), plots=not args.no_plots,
+                   overwrite=args.overwrite, progress=not args.quiet)
+    timing = read_json(Path(args.out) / "timing.json")
     print(f"{s['n']} runs in {timing['wall_s']:.1f} s ({s['backend']}): {s['verdict']}")
     return 0

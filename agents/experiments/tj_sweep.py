@@ -34,12 +34,12 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import command
-from agents.experiments._io import write_json
+from agents.cli import add_out, command
 from agents.experiments.batch import run_batch
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.montecarlo import ETA_RANGE, NORM_RANGE, montecarlo_start_states
 from agents.experiments.plots import plot_tj_sweep
+from agents.outputs import check_run_dir, run_directory, write_json
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_env
 from predef_env.config import ConfigError
 
@@ -112,7 +112,7 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
              norm_range: tuple[float, float] = NORM_RANGE,
              eta_range: tuple[float, float] | None = ETA_RANGE,
              vector: str = "auto", plots: bool = True,
-             dt: float | None = None) -> list[dict[str, Any]]:
+             dt: float | None = None, overwrite: bool = False) -> list[dict[str, Any]]:
     """Monte Carlo of the run config's controller at each predefined time in ``tj``.
 
     Args:
@@ -127,6 +127,8 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
         norm_range, eta_range, vector: as :func:`agents.experiments.montecarlo.montecarlo`.
         plots: write tj_sweep.png.
         dt: control period (s) of environment and controller (None: the run config's).
+        overwrite: replace an ``out`` that holds files (else refused before any run);
+            written through :func:`agents.outputs.run_directory`.
 
     Returns one row per T_j (keys of :data:`TABLE_COLUMNS` plus ``status``, ``n``,
     ``t_final``, ``T_s`` (every run's settling time)).
@@ -134,6 +136,8 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
     Every argument is checked (ConfigError) before any run starts.
     """
     values = check_tj_values(tj)
+    if out is not None:
+        check_run_dir(out, overwrite)
     if hold not in HOLDS:
         raise ConfigError(f"hold must be one of {list(HOLDS)}, got {hold!r}")
     if isinstance(n, bool) or int(n) != n or n < 1:
@@ -188,10 +192,11 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
         })
         rows.append(row)
     if out is not None:
-        _write(rows, Path(out), path, hold, seed, band, p0, T0, env0.dt)
-        if plots:
-            plot_tj_sweep(rows, Path(out) / "tj_sweep.png", f"{path or ''}, dt {env0.dt:g} s",
-                          hold, band)
+        with run_directory(out, overwrite) as tmp:
+            _write(rows, tmp, path, hold, seed, band, p0, T0, env0.dt)
+            if plots:
+                plot_tj_sweep(rows, tmp / "tj_sweep.png", f"{path or ''}, dt {env0.dt:g} s",
+                              hold, band)
     return rows
 
 
@@ -243,7 +248,7 @@ def _add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-final-after", type=float, default=None, metavar="SECONDS",
                    help="horizon T_j + SECONDS (default: max(t_final, 2 T_j))")
     p.add_argument("--dt", type=float, default=None, help="control period in s (default: config)")
-    p.add_argument("--out", required=True, help="output folder")
+    add_out(p)
     p.add_argument("--no-plots", action="store_true", help="skip tj_sweep.png")
 
 
@@ -251,6 +256,7 @@ def _add_args(p: argparse.ArgumentParser) -> None:
                      "(table.md/.csv, tj_sweep.png)")(_add_args)
 def _run_sweep_tj(args: argparse.Namespace) -> int:
     rows = sweep_tj(args.config, args.tj, args.hold, args.n, args.seed, args.out, args.band,
-                    args.t_final_after, plots=not args.no_plots, dt=args.dt)
+                    args.t_final_after, plots=not args.no_plots, dt=args.dt,
+                    overwrite=args.overwrite)
     print(tj_markdown(rows, f"<!-- {args.config}, hold {args.hold}, n = {args.n} -->"), end="")
     return 0

@@ -20,6 +20,7 @@ from agents.experiments.evaluate import episode_seeds, evaluate
 from agents.experiments.montecarlo import load_x0_file, montecarlo, montecarlo_start_states
 from agents.experiments.rollout import run_episode
 from agents.learning import loader
+from agents.outputs import read_json
 from agents.policy import load_policy, policy_label
 from agents.run_config import load_run_config, make_controller, make_env
 from predef_env.config import ConfigError
@@ -211,8 +212,8 @@ def test_x0_file_npy_and_csv_keep_order(run_yaml: Path, tmp_path: Path) -> None:
                  "--out", str(out_npy), "--no-plots", "--band", "0.5"]) == 0
     assert main(["montecarlo", "--config", str(run_yaml), "--x0-file", str(tmp_path / "x0.csv"),
                  "--out", str(out_csv), "--no-plots", "--band", "0.5"]) == 0
-    a = json.loads((out_npy / "summary.json").read_text())
-    b = json.loads((out_csv / "summary.json").read_text())
+    a = read_json(out_npy / "summary.json")  # strict JSON: inf is the string "Infinity"
+    b = read_json(out_csv / "summary.json")
     assert a["settling_times"] == b["settling_times"] and a["n"] == 3
     assert np.allclose(a["norms"], np.linalg.norm(x0, axis=1))
     # input order: the reversed file gives the reversed settling times
