@@ -9,8 +9,8 @@ malformed YAML or a bad setting is reported the same way.
 
 :data:`DEST_TYPES` is the table :func:`agents.cli.build_parser` applies to options declared
 with a bare ``type=int`` or ``type=float``, by destination name (``--seed`` -> seed >= 0,
-``--episodes`` -> >= 1, ``--band`` -> > 0, ...); other bare numbers still must be finite.
-A command that passes its own checker keeps it.
+``--episodes`` -> >= 1, ``--band`` -> > 0, ...). A command that passes its own checker
+keeps it.
 """
 
 from __future__ import annotations

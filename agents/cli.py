@@ -6,8 +6,8 @@ Conventions every subcommand gets from :func:`build_parser` and :func:`main`:
 
 * Bad input is one line on stderr, ``predef CMD: error: ...`` naming the argument or
   setting, and exit status 2, never a traceback; it is found before anything runs: argparse
-  types check each value (:mod:`agents.arguments`; bare ``type=int``/``float`` options get
-  the checker of :data:`agents.arguments.DEST_TYPES` for their name), config arguments are
+  types check each value (:mod:`agents.arguments`; bare ``type=int``/``float`` options named
+  in :data:`agents.arguments.DEST_TYPES` get that checker), config arguments are
   loaded and validated, and the run directory is checked (below). A
   :class:`~predef_env.config.ConfigError` raised later is reported the same way.
 * A command that writes a run directory declares ``--out`` with :func:`add_out` (or
@@ -70,14 +70,13 @@ class CommandParser(argparse.ArgumentParser):
 
 
 def _checked_types(p: argparse.ArgumentParser) -> None:
-    """Give bare ``type=int``/``type=float`` options their :data:`DEST_TYPES` checker (or at
-    least a finite-number check), and add ``--quiet`` where a command lacks it."""
-    from agents.arguments import DEST_TYPES, finite_float, finite_int
+    """Give bare ``type=int``/``type=float`` options named in :data:`DEST_TYPES` that checker
+    (``--seed``, ``--episodes``, ``--band``, ...), and add ``--quiet`` where a command lacks it."""
+    from agents.arguments import DEST_TYPES
 
     for action in p._actions:
-        if action.type in (int, float):
-            action.type = DEST_TYPES.get(action.dest,
-                                         finite_int if action.type is int else finite_float)
+        if action.type in (int, float) and action.dest in DEST_TYPES:
+            action.type = DEST_TYPES[action.dest]
     if not any(a.dest == "quiet" for a in p._actions):
         p.add_argument("--quiet", action="store_true", help="no progress bars")
 
