@@ -1,0 +1,138 @@
+"""Training and evaluation speed of ``predef train`` / ``predef evaluate`` against SB3 on Pendulum-v1.
+
+Called by ``python benchmarks/bench.py --training-only [--repeats R]`` (and by the full run).
+Each repeat measures, in this process and one after the other:
+
+* the baselines: SB3 PPO, SAC and TD3 with their defaults (``MlpPolicy``, device cpu, one
+  torch thread) learning on ``gymnasium.make("Pendulum-v1")``: env-steps / s of ``learn``
+  alone (after construction; PPO 4096 steps = 2 rollouts, SAC/TD3 ``OFF_STEPS`` steps with
+  the default ``learning_starts`` 100), and the same with sbx-rl's classes (when installed;
+  a short warm-up ``learn`` first, so that JAX's compilation is not timed);
+* ``predef train --algo A --timesteps T --out TMP --no-progress-bar`` (the shipped
+  configs/train/A.yaml: vector env, EvalCallback, checkpoints, saving), timed as a whole
+  subprocess (interpreter start, imports, model construction, evaluations included):
+  T / wall-clock; and with ``--backend sbx``;
+* ``predef evaluate --policy TMP/ppo --episodes 20 --out TMP/eval`` (no --config: the model
+  directory's own evaluation settings, 4000-step episodes, batched), wall clock.
+
+The ratios divide a ``predef train`` rate by the SB3 default rate of the same algorithm in
+the same repeat. Reported: median and min-max over the repeats.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAIN_STEPS = {"ppo": 61440, "sac": 3000, "td3": 3000}  # predef train --timesteps
+OFF_STEPS = 600  # SAC/TD3 baseline learn() steps
+EVAL_EPISODES = 20
+
+
+def baseline_rate(lib: str, algo: str) -> float:
+    """env-steps/s of ``lib``'s ALGO (SB3 defaults) learning on Pendulum-v1 (learn() only)."""
+    import importlib
+
+    module = importlib.import_module(lib)
+    cls = getattr(module, algo.upper())
+    kw = {"device": "cpu"} if lib == "stable_baselines3" else {}
+    model = cls("MlpPolicy", gym.make("Pendulum-v1"), seed=0, verbose=0, **kw)
+    steps = 4096 if algo == "ppo" else OFF_STEPS
+    if lib == "sbx":  # JIT compilation warm-up (past learning_starts), not timed
+        model.learn(2048 if algo == "ppo" else 200)
+    t0 = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - t0)
+
+
+def _predef(args: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import sys; from agents.cli import main; "
+                    "sys.exit(main(sys.argv[1:]))", *args], cwd=ROOT, check=True,
+                   stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return time.perf_counter() - t0
+
+
+def train_rate(algo: str, out: Path, backend: str = "sb3") -> float:
+    """``predef train`` env-steps/s, the whole command (steps actually made / wall clock)."""
+    wall = _predef(["train", "--algo", algo, "--timesteps", str(TRAIN_STEPS[algo]), "--out",
+                    str(out), "--no-progress-bar", "--backend", backend])
+    steps = json.loads((out / "train_summary.json").read_text())["timesteps"]
+    return steps / wall
+
+
+def one_repeat(tmp: Path, sbx: bool) -> dict[str, float]:
+    import torch
+
+    torch.set_num_threads(1)
+    r: dict[str, float] = {}
+    for algo in ("ppo", "sac", "td3"):
+        r[f"sb3 {algo}"] = baseline_rate("stable_baselines3", algo)
+        if sbx:
+            r[f"sbx {algo}"] = baseline_rate("sbx", algo)
+        r[f"predef {algo}"] = train_rate(algo, tmp / algo)
+        if sbx:
+            r[f"predef sbx {algo}"] = train_rate(algo, tmp / f"{algo}_sbx", "sbx")
+    r["evaluate s"] = _predef(["evaluate", "--policy", str(tmp / "ppo"), "--episodes",
+                               str(EVAL_EPISODES), "--out", str(tmp / "eval")])
+    return r
+
+
+def _stat(values: list[float], fmt: str) -> str:
+    return (f"{format(statistics.median(values), fmt)} ({format(min(values), fmt)}-"
+            f"{format(max(values), fmt)})")
+
+
+def training_lines(repeats: int, load) -> list[str]:
+    """Markdown lines: rates and ratios, median (min-max) over ``repeats`` repeats."""
+    try:
+        import sbx  # noqa: F401
+        has_sbx = True
+    except ImportError:
+        has_sbx = False
+    runs = []
+    for i in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            runs.append(one_repeat(Path(tmp), has_sbx))
+        print(f"training repeat {i + 1}/{repeats}: {json.dumps(runs[-1])}; load {load()}", flush=True)
+
+    def col(key: str) -> list[float]:
+        return [r[key] for r in runs]
+
+    lines = ["", f"Training (`predef train`, whole command) and SB3/sbx on Pendulum-v1 (defaults, "
+             f"learn() only), env-steps/s, median (min-max) over {repeats} repeats; "
+             f"`predef train --timesteps` {TRAIN_STEPS}:", "",
+             "| algo | SB3 Pendulum-v1 | sbx Pendulum-v1 | sbx / SB3 | predef train | ratio vs SB3 "
+             "| predef train --backend sbx | ratio vs SB3 | target |", "|---|" + "---:|" * 7 + "---|"]
+    for algo, target in (("ppo", 10.0), ("sac", 3.0), ("td3", 3.0)):
+        ratio = [p / b for p, b in zip(col(f"predef {algo}"), col(f"sb3 {algo}"))]
+        cells = [algo, _stat(col(f"sb3 {algo}"), ",.0f")]
+        if has_sbx:
+            cells += [_stat(col(f"sbx {algo}"), ",.0f"),
+                      _stat([s / b for s, b in zip(col(f"sbx {algo}"), col(f"sb3 {algo}"))], ".2f")]
+        else:
+            cells += ["(sbx not installed)", ""]
+        cells += [_stat(col(f"predef {algo}"), ",.0f"), _stat(ratio, ".2f")]
+        if has_sbx:
+            cells += [_stat(col(f"predef sbx {algo}"), ",.0f"),
+                      _stat([p / b for p, b in zip(col(f"predef sbx {algo}"), col(f"sb3 {algo}"))],
+                            ".2f")]
+        else:
+            cells += ["", ""]
+        med = statistics.median(ratio)
+        cells.append(f">= {target:g}x: {'met' if med >= target else 'NOT met'} (median)")
+        lines.append("| " + " | ".join(cells) + " |")
+    ev = col("evaluate s")
+    lines += ["", f"`predef evaluate --policy RUN/ppo --episodes {EVAL_EPISODES}` (4000-step episodes, "
+              f"one vector env, whole command): {_stat(ev, '.1f')} s (target <= 10 s: "
+              f"{'met' if statistics.median(ev) <= 10 else 'NOT met'}, median)."]
+    return lines
