@@ -412,6 +412,11 @@ def main(argv: list[str] | None = None) -> None:
                         help="only the RL ids' env-steps/s against Pendulum-v1 (printed)")
     parser.add_argument("--randomised-only", action="store_true",
                         help="only the randomised task's ratio against Pendulum-v1 (printed)")
+    parser.add_argument("--training-only", action="store_true",
+                        help="only predef train / predef evaluate against SB3 (and sbx) on "
+                             "Pendulum-v1 (benchmarks/training_speed.py; printed)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="repeats of the training part (median and min-max; default 3)")
     args = parser.parse_args(argv)
     quick = args.quick
     warnings.filterwarnings("ignore")
@@ -420,6 +425,11 @@ def main(argv: list[str] | None = None) -> None:
     print(lines[0], flush=True)
     if args.render_only:
         print("\n".join(render_lines(repeats, window)))
+        return
+    if args.training_only:
+        from training_speed import training_lines
+
+        print("\n".join(training_lines(args.repeats, _load)) + f"\n\nLoad average at the end: {_load()}.")
         return
     if args.randomised_only:
         pend = single_env_rate(gym.make("Pendulum-v1"), repeats, window)
