@@ -359,7 +359,7 @@ class QuantizedElectromechEnv(gym.Env):
             if r > b:  # starts would lie outside the observation space (and diverge at once)
                 raise ConfigError(f"x0_range[{i}] must be <= divergence_bound[{i}] = {b:g} (the "
                                   f"observation bound of x{i + 1}), got {r!r}")
-        self.x0_fixed = None if cfg.x0 is None else self._check_x0(cfg.x0, "x0")
+        self.x0_fixed = None if cfg.x0 is None else self.check_x0(cfg.x0, "x0")
         self.noise_std = _per_state("measurement_noise", cfg.measurement_noise, m)
         self._noisy = any(self.noise_std)
         dist = dict(cfg.load_disturbance or {})
@@ -433,7 +433,8 @@ class QuantizedElectromechEnv(gym.Env):
         return HeldInputIntegrator(plant, self.config.dt, self.config.substeps,
                                    self.config.integrator)
 
-    def _check_x0(self, x0: Any, name: str) -> list[float]:
+    def check_x0(self, x0: Any, name: str) -> list[float]:
+        """x(0) as m floats; ConfigError (naming ``name``) unless finite and inside the bounds."""
         x0 = np.asarray(x0, dtype=float).ravel()
         if x0.shape != (self.order,):
             raise ConfigError(f"{name} must have {self.order} entries, got shape {x0.shape}")
@@ -505,7 +506,7 @@ class QuantizedElectromechEnv(gym.Env):
         same order from each sub-environment's generator (tests/test_vector.py checks it).
         """
         if "x0" in options:
-            x0 = self._check_x0(options["x0"], "options['x0']")
+            x0 = self.check_x0(options["x0"], "options['x0']")
         elif self.x0_fixed is not None:
             x0 = list(self.x0_fixed)
         else:

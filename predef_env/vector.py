@@ -249,15 +249,14 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         return self._obs.copy(), with_masks(scatter_rows(info, idx, n), mask)
 
     def _x0_rows(self, x0: Any, idx: np.ndarray) -> list[Any]:
+        """options['x0'] per row of idx, checked as the single env checks it."""
         arr = np.asarray(x0, dtype=float)
         if arr.shape not in ((self.order,), (self.num_envs, self.order)):
             raise ConfigError(f"options['x0'] must have shape ({self.order},) or "
                               f"({self.num_envs}, {self.order}), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ConfigError(f"options['x0'] must be finite, got {arr.tolist()}")
-        if arr.ndim == 2:
-            return [arr[i] for i in idx]
-        return [arr] * len(idx)
+        if arr.ndim == 1:
+            return [self._env.check_x0(arr, "options['x0']")] * len(idx)
+        return [self._env.check_x0(arr[i], f"options['x0'][{i}]") for i in idx.tolist()]
 
     def _reset_rows(self, idx: np.ndarray, seeds: Sequence[int | None] | None,
                     x0_rows: list[Any] | None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
