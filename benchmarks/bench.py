@@ -429,7 +429,15 @@ def main(argv: list[str] | None = None) -> None:
     if args.training_only:
         from training_speed import training_lines
 
-        print("\n".join(training_lines(args.repeats, _load)) + f"\n\nLoad average at the end: {_load()}.")
+        body = "\n".join(training_lines(args.repeats, _load, machine())) + \
+            f"\n\nLoad average at the end: {_load()}.\n"
+        print(body)
+        if args.write:
+            from training_speed import write_section
+
+            write_section(Path(args.write), body, f"python benchmarks/bench.py --training-only "
+                          f"--repeats {args.repeats} --write {args.write}")
+            print(f"wrote the training section of {args.write}")
         return
     if args.randomised_only:
         pend = single_env_rate(gym.make("Pendulum-v1"), repeats, window)
@@ -540,7 +548,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.write:
         cmd = "python benchmarks/bench.py" + (" --quick" if quick else "") + f" --write {args.write}"
         text = DOC_HEAD.replace("{command}", cmd) + "\n".join(lines) + "\n"
-        Path(args.write).write_text(text)
+        from training_speed import kept_section
+
+        Path(args.write).write_text(text + kept_section(Path(args.write)))
         print(f"\nwrote {args.write}")
 
 

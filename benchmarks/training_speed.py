@@ -62,12 +62,14 @@ def _predef(args: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def train_rate(algo: str, out: Path, backend: str = "sb3") -> float:
-    """``predef train`` env-steps/s, the whole command (steps actually made / wall clock)."""
+def train_rate(algo: str, out: Path, backend: str = "sb3") -> tuple[float, float]:
+    """``predef train`` env-steps/s: the whole command (steps made / wall clock) and its
+    ``learn()`` alone (``train_summary.json``: evaluations and checkpoints included, start-up,
+    imports and model construction not)."""
     wall = _predef(["train", "--algo", algo, "--timesteps", str(TRAIN_STEPS[algo]), "--out",
                     str(out), "--no-progress-bar", "--backend", backend])
-    steps = json.loads((out / "train_summary.json").read_text())["timesteps"]
-    return steps / wall
+    summary = json.loads((out / "train_summary.json").read_text())
+    return summary["timesteps"] / wall, summary["steps_per_s"]
 
 
 def one_repeat(tmp: Path, sbx: bool) -> dict[str, float]:
@@ -79,9 +81,9 @@ def one_repeat(tmp: Path, sbx: bool) -> dict[str, float]:
         r[f"sb3 {algo}"] = baseline_rate("stable_baselines3", algo)
         if sbx:
             r[f"sbx {algo}"] = baseline_rate("sbx", algo)
-        r[f"predef {algo}"] = train_rate(algo, tmp / algo)
+        r[f"predef {algo}"], r[f"learn {algo}"] = train_rate(algo, tmp / algo)
         if sbx:
-            r[f"predef sbx {algo}"] = train_rate(algo, tmp / f"{algo}_sbx", "sbx")
+            r[f"predef sbx {algo}"], r[f"learn sbx {algo}"] = train_rate(algo, tmp / f"{algo}_sbx", "sbx")
     r["evaluate s"] = _predef(["evaluate", "--policy", str(tmp / "ppo"), "--episodes",
                                str(EVAL_EPISODES), "--out", str(tmp / "eval")])
     return r
@@ -92,7 +94,7 @@ def _stat(values: list[float], fmt: str) -> str:
             f"{format(max(values), fmt)})")
 
 
-def training_lines(repeats: int, load) -> list[str]:
+def training_lines(repeats: int, load, machine: str) -> list[str]:
     """Markdown lines: rates and ratios, median (min-max) over ``repeats`` repeats."""
     try:
         import sbx  # noqa: F401
@@ -100,6 +102,7 @@ def training_lines(repeats: int, load) -> list[str]:
     except ImportError:
         has_sbx = False
     runs = []
+    start_load = load()
     for i in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             runs.append(one_repeat(Path(tmp), has_sbx))
@@ -108,11 +111,13 @@ def training_lines(repeats: int, load) -> list[str]:
     def col(key: str) -> list[float]:
         return [r[key] for r in runs]
 
-    lines = ["", f"Training (`predef train`, whole command) and SB3/sbx on Pendulum-v1 (defaults, "
+    lines = [f"Machine: {machine}; load average at the start {start_load}.", "",
+             f"Training (`predef train`, whole command) and SB3/sbx on Pendulum-v1 (defaults, "
              f"learn() only), env-steps/s, median (min-max) over {repeats} repeats; "
              f"`predef train --timesteps` {TRAIN_STEPS}:", "",
              "| algo | SB3 Pendulum-v1 | sbx Pendulum-v1 | sbx / SB3 | predef train | ratio vs SB3 "
-             "| predef train --backend sbx | ratio vs SB3 | target |", "|---|" + "---:|" * 7 + "---|"]
+             "| its learn() alone, ratio | predef train --backend sbx | ratio vs SB3 | target |",
+             "|---|" + "---:|" * 8 + "---|"]
     for algo, target in (("ppo", 10.0), ("sac", 3.0), ("td3", 3.0)):
         ratio = [p / b for p, b in zip(col(f"predef {algo}"), col(f"sb3 {algo}"))]
         cells = [algo, _stat(col(f"sb3 {algo}"), ",.0f")]
@@ -121,7 +126,8 @@ def training_lines(repeats: int, load) -> list[str]:
                       _stat([s / b for s, b in zip(col(f"sbx {algo}"), col(f"sb3 {algo}"))], ".2f")]
         else:
             cells += ["(sbx not installed)", ""]
-        cells += [_stat(col(f"predef {algo}"), ",.0f"), _stat(ratio, ".2f")]
+        cells += [_stat(col(f"predef {algo}"), ",.0f"), _stat(ratio, ".2f"),
+                  _stat([p / b for p, b in zip(col(f"learn {algo}"), col(f"sb3 {algo}"))], ".2f")]
         if has_sbx:
             cells += [_stat(col(f"predef sbx {algo}"), ",.0f"),
                       _stat([p / b for p, b in zip(col(f"predef sbx {algo}"), col(f"sb3 {algo}"))],
@@ -136,3 +142,55 @@ def training_lines(repeats: int, load) -> list[str]:
               f"one vector env, whole command): {_stat(ev, '.1f')} s (target <= 10 s: "
               f"{'met' if statistics.median(ev) <= 10 else 'NOT met'}, median)."]
     return lines
+
+
+START, END = "<!-- training-speed:start -->", "<!-- training-speed:end -->"
+SECTION_HEAD = """## Training and evaluation speed (issue 11)
+
+Written by the command below (`benchmarks/training_speed.py` says what is timed); the full
+`bench.py --write` run keeps this section as it is.
+
+```
+{command}
+```
+
+What makes `predef train` fast: it steps the batched vector env
+(`QuantizedElectromechVectorEnv` through `SB3VecEnvAdapter`, agents/learning/vec_envs.py)
+with the residual controller batched (one `predict` on all rows per step) instead of a
+DummyVecEnv of single envs, and the shipped configs trade gradient work per sample for
+speed: PPO 64 envs x 64 steps = 4096 samples per update, minibatches of 1024 for 5 epochs
+(20 gradient steps per 4096 samples, against SB3's default 320 per 2048); SAC and TD3 4 envs
+with 2 gradient steps per vector step (update-to-data ratio 0.5 instead of 1) and [64, 64]
+networks (SB3's default is [256, 256]). Whether these settings learn as well as the old ones
+is for the learned-vs-analytic campaign to show; the speed is measured here. The
+EvalCallback runs its episodes as rows of one vector env (3 rows x 4000 steps per
+evaluation); at PPO's rate an evaluation costs about as much as 20 000 training steps, so
+PPO evaluates every 20 000 steps (was 10 000). "Whole command" includes the interpreter
+start, the torch/SB3 imports (torch's optimiser pulls in torch._dynamo, seconds here) and
+the evaluations, which is why it is below the learn()-alone figure at these budgets.
+
+The machine (2 cores) was shared with other helpers' test runs, tuning and benchmarks
+during the run (load averages below, far above 2): every rate is several times lower than
+on a quiet machine, and the ratios, which divide by a baseline measured in the same repeat,
+move by tens of percent between repeats.
+
+"""
+
+
+def kept_section(doc: Path) -> str:
+    """The training section of ``doc`` (with its markers), or "" if it has none."""
+    text = doc.read_text() if doc.is_file() else ""
+    if START in text and END in text:
+        return "\n" + text[text.index(START):text.index(END) + len(END)] + "\n"
+    return ""
+
+
+def write_section(doc: Path, body: str, command: str) -> None:
+    """Put ``body`` into ``doc``'s training section (replacing it, or appended)."""
+    text = doc.read_text() if doc.is_file() else ""
+    section = f"{START}\n{SECTION_HEAD.replace('{command}', command)}{body}{END}"
+    if START in text and END in text:
+        text = text[:text.index(START)] + section + text[text.index(END) + len(END):]
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    doc.write_text(text)

@@ -145,7 +145,8 @@ def test_residual_agent_initial_action_is_exactly_zero(algo):
     from agents.learning.model import check_zero_initial_action, make_model
 
     cfg = load_train_config(algo, overrides={"env_overrides": {"t_final": 1.0, "predefined_time": 1.0},
-                                             "hyperparams.policy_kwargs.net_arch": [16, 16]})
+                                             "hyperparams.policy_kwargs.net_arch": [16, 16],
+                                             "hyperparams.batch_size": 64})
     venv = VecNormalize(DummyVecEnv([lambda: build_env(cfg, residual=True)]))
     model = make_model(cfg, True, venv, seed=1)
     assert check_zero_initial_action(model, n=512, seed=2) == 0.0
