@@ -1,22 +1,18 @@
 #!/usr/bin/env python
-"""Driver of the RL experiments of docs/RL_RESULTS.md: train, evaluate, tabulate.
+"""Evaluation and report of the RL experiments of docs/RL_RESULTS.md (training: ``predef sweep``).
 
-    python benchmarks/run_rl_experiments.py train     [--jobs 2]   # predef train, every run
-    python benchmarks/run_rl_experiments.py evaluate  [--jobs 2]   # = predef evaluate + montecarlo
-    python benchmarks/run_rl_experiments.py report                 # results/rl/: table, curves
-    python benchmarks/run_rl_experiments.py all       [--jobs 2]
-    python benchmarks/run_rl_experiments.py commands               # print the exact commands
+    predef sweep --grid configs/sweeps/rl_experiments.yaml           # train every run (any workers)
+    python benchmarks/run_rl_experiments.py evaluate                 # = predef evaluate + montecarlo
+    python benchmarks/run_rl_experiments.py report                   # results/rl/: table, curves
+    python benchmarks/run_rl_experiments.py commands                 # print the exact commands
 
-Every run is one ``predef train`` command (printed to ``runs/rl/commands.log`` and into each
-run's ``command.txt``); a run whose ``train_summary.json`` exists is skipped, so the driver can
-be restarted. Runs are ordered so that a budget cut leaves the most important rows complete
-(:func:`runs`). Models are written to ``runs/rl/`` (git-ignored); ``report`` copies the small
-files (final model + VecNormalize if < 2 MB, configs, summaries, EvalCallback logs) to
-``results/rl/`` and writes ``results/rl/table.md``, ``summary.csv`` and learning curves.
-
-Background use (2 shared cores; one torch thread per run)::
-
-    nohup python benchmarks/run_rl_experiments.py all --jobs 2 > runs/rl/driver.log 2>&1 &
+The runs are the points of the grid configs/sweeps/rl_experiments.yaml (conditions nominal,
+v24, nominal_long; run directories ``runs/rl/<condition>/<agent>_s<seed>``); the sweep resumes
+where it stopped and ``predef sweep --grid ... --status`` says what is left. ``evaluate``
+evaluates every finished run (and its EvalCallback-best model, ``<run>/best/``) in this process,
+skipping those already evaluated; ``report`` copies the small files (final model + VecNormalize
+if < 2 MB, configs, summaries, EvalCallback logs) to ``results/rl/`` and writes
+``results/rl/table.md``, ``summary.csv`` and learning curves.
 """
 
 from __future__ import annotations
@@ -27,40 +23,22 @@ import json
 import math
 import shlex
 import shutil
-import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNS = ROOT / "runs" / "rl"
+GRID = ROOT / "configs" / "sweeps" / "rl_experiments.yaml"
+RUNS = ROOT / "runs" / "rl"  # the grid's out
 RESULTS = ROOT / "results" / "rl"
-
-# Conditions: name -> run config (env + analytic controller). v24: |v0| <= 24 V.
-CONDITIONS = {
-    "nominal": "configs/dawson1994.yaml",
-    "v24": "configs/train/dawson1994_v24.yaml",
-    "nominal_long": "configs/dawson1994.yaml",  # the nominal rows again, with TIMESTEPS_LONG
-}
-TUNED = "configs/tuned.yaml"  # a tuned analytic controller, if another engineer adds it
-SEEDS = (0, 1, 2)
-# Timesteps per run, sized from the measured speed on the shared 2-core machine (one torch
-# thread per run, 2 runs at a time, others loading the machine too): PPO ~400-500 steps/s,
-# TD3 ~60-180, SAC ~60-100 (docs/RL_RESULTS.md).
-TIMESTEPS = {"ppo": 30_000, "sac": 8_000, "td3": 8_000}
-EVAL_FREQ = {"ppo": 10_000, "sac": 2_000, "td3": 2_000}
-# "nominal_long": the step counts first planned (run once the machine was less loaded).
-TIMESTEPS_LONG = {"ppo": 100_000, "sac": 20_000, "td3": 20_000}
-EVAL_FREQ_LONG = {"ppo": 10_000, "sac": 2_500, "td3": 2_500}
+TUNED_CONTROLLER = "configs/controller/tuned.yaml"  # the analytic_tuned rows
 EVAL_EPISODES = 5  # predef evaluate: seeded episodes (SeedSequence(0)), full 40 s
 MC_N = 100  # predef montecarlo: random start states and eta_hat0 (seed 0)
 MAX_COMMIT_BYTES = 2_000_000
-TUNED_SCALE = 1000.0  # rad/s^3, residual authority on top of the tuned controller
-TUNED_CONDITIONS = ("nominal",)  # residual-on-tuned runs (budget); the tuned row is in both
 
 
 @dataclass(frozen=True)
@@ -69,110 +47,48 @@ class Run:
     algo: str
     residual: bool
     seed: int
-    base: str = "paper"  # base controller of a residual agent: "paper" or "tuned"
-
-    @property
-    def agent(self) -> str:
-        if not self.residual:
-            return self.algo
-        return f"{self.algo}_res" + ("" if self.base == "paper" else f"_{self.base}")
+    base: str  # "none", "paper" or "tuned"
+    agent: str
+    out: Path
+    run_config: str
 
     @property
     def name(self) -> str:
         return f"{self.agent}_s{self.seed}"
 
-    @property
-    def out(self) -> Path:
-        return RUNS / self.condition / self.name
 
-    @property
-    def run_config(self) -> str:
-        return CONDITIONS[self.condition]
+@cache
+def runs() -> tuple[Run, ...]:
+    """Every run of the grid, in its order."""
+    from agents.learning.sweep import load_grid
 
-    def train_command(self) -> list[str]:
-        long = self.condition.endswith("_long")
-        steps = (TIMESTEPS_LONG if long else TIMESTEPS)[self.algo]
-        freq = (EVAL_FREQ_LONG if long else EVAL_FREQ)[self.algo]
-        cmd = ["predef", "train", "--algo", self.algo, "--timesteps", str(steps),
-               "--seed", str(self.seed), "--out", str(self.out.relative_to(ROOT)),
-               "--run-config", self.run_config, "--set", f"eval.freq={freq}", "--no-progress-bar"]
-        if self.residual:
-            cmd.insert(4, "--residual")
-            if self.base == "tuned":  # a controller that already tracks: a small residual
-                cmd += ["--controller", _tuned_controller(), "--set", f"residual.scale={TUNED_SCALE}"]
-        return cmd
+    grid = load_grid(GRID)
+    return tuple(Run(p.group, p.algo, p.residual, p.seed, p.base, p.agent, grid.out / p.key,
+                     p.run_config) for p in grid.points)
 
 
-def _tuned_controller() -> str:
-    """The controller file of configs/tuned.yaml (a run config or a controller config)."""
-    import yaml
-
-    data = yaml.safe_load((ROOT / TUNED).read_text())
-    if isinstance(data, dict) and "controller" in data and isinstance(data["controller"], str):
-        return str(((ROOT / TUNED).parent / data["controller"]).relative_to(ROOT))
-    return TUNED
-
-
-def runs() -> list[Run]:
-    """Every run, in priority order: the nominal comparison (pure and residual-on-paper, all
-    seeds), then the 24 V comparison, then residual-on-tuned, then the nominal comparison with
-    the longer budget (``nominal_long``); seed-major inside each block."""
-    out = []
-    for cond in ("nominal", "v24"):
-        for seed in SEEDS:
-            for algo in ("sac", "td3", "ppo"):
-                out += [Run(cond, algo, False, seed), Run(cond, algo, True, seed)]
-    if (ROOT / TUNED).is_file():
-        for cond in TUNED_CONDITIONS:
-            for seed in SEEDS:
-                out += [Run(cond, algo, True, seed, "tuned") for algo in ("sac", "td3", "ppo")]
-    for seed in SEEDS:
-        for algo in ("sac", "td3", "ppo"):
-            out += [Run("nominal_long", algo, False, seed), Run("nominal_long", algo, True, seed)]
+def conditions() -> dict[str, str]:
+    """condition -> run config (env + analytic controller) of its runs."""
+    out: dict[str, str] = {}
+    for r in runs():
+        out.setdefault(r.condition, r.run_config)
     return out
 
 
 def baselines() -> list[tuple[str, str, str]]:
     """(condition, label, policy spec) of the analytic rows."""
     rows = []
-    for cond in CONDITIONS:
+    for cond in conditions():
         rows.append((cond, "analytic", "analytic"))
-        if (ROOT / TUNED).is_file():
-            rows.append((cond, "analytic_tuned", _tuned_controller()))
+        rows.append((cond, "analytic_tuned", TUNED_CONTROLLER))
     return rows
-
-
-# --- execution -------------------------------------------------------------------------------
-def _sh(cmd: list[str], log: Path) -> int:
-    log.parent.mkdir(parents=True, exist_ok=True)
-    line = shlex.join(cmd)
-    with (RUNS / "commands.log").open("a") as fh:
-        fh.write(line + "\n")
-    t0 = time.time()
-    with log.open("w") as fh:
-        fh.write(f"$ {line}\n")
-        fh.flush()
-        rc = subprocess.call(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT)
-    print(f"[{time.strftime('%H:%M:%S')}] rc={rc} {time.time() - t0:6.0f} s  {line}", flush=True)
-    return rc
-
-
-def train_one(run: Run) -> int:
-    rc = 0
-    if not (run.out / "train_summary.json").is_file():
-        run.out.mkdir(parents=True, exist_ok=True)
-        cmd = run.train_command()
-        (run.out / "command.txt").write_text(shlex.join(cmd) + "\n")
-        rc = _sh(cmd, run.out / "train.log")
-    make_best_view(run.out)
-    return rc
 
 
 def make_best_view(out: Path) -> None:
     """``out/best/``: the EvalCallback's best model as a run directory of its own (model.zip,
     vecnormalize.pkl, resolved_config.yaml), so the harness can load it like the final one.
 
-    "Best" is chosen on the EvalCallback's 3 held-out seeds (100000..100002), which are not the
+    "Best" is chosen on the EvalCallback's held-out seeds (100000..), which are not the
     harness's evaluation seeds (SeedSequence(0)) nor its Monte Carlo set.
     """
     pairs = [("best_model.zip", "model.zip"), ("vecnormalize_best.pkl", "vecnormalize.pkl"),
@@ -216,41 +132,27 @@ def evaluate_one(policy: str, cfg: str, out: Path) -> int:
     return 0
 
 
-def _pool(fn, items, jobs: int) -> None:
-    with ThreadPoolExecutor(max_workers=jobs) as ex:
-        list(ex.map(fn, items))
-
-
-def do_train(jobs: int) -> None:
-    RUNS.mkdir(parents=True, exist_ok=True)
-    _pool(train_one, runs(), jobs)
-
-
 def eval_items() -> list[tuple[str, str, Path]]:
-    items = [(spec, CONDITIONS[cond], RUNS / cond / label) for cond, label, spec in baselines()]
+    items = [(spec, conditions()[cond], RUNS / cond / label) for cond, label, spec in baselines()]
     for r in runs():
+        if (r.out / "train_summary.json").is_file():
+            make_best_view(r.out)
         for out in (r.out, r.out / "best"):
             if (out / "model.zip").is_file() and (r.out / "train_summary.json").is_file():
                 items.append((str(out.relative_to(ROOT)), r.run_config, out))
     return items
 
 
-def do_evaluate(jobs: int) -> None:
-    """``jobs`` worker processes, each evaluating every jobs-th policy in-process."""
-    procs = [subprocess.Popen([sys.executable, __file__, "evaluate-worker", "--jobs", str(jobs),
-                               "--worker", str(k)], cwd=ROOT) for k in range(jobs)]
-    for p in procs:
-        p.wait()
-
-
-def evaluate_worker(worker: int, jobs: int) -> None:
+def do_evaluate() -> None:
+    """Evaluate every finished run in this process (one broken run does not stop the others)."""
     import torch
 
     torch.set_num_threads(1)
-    for item in eval_items()[worker::jobs]:
+    RUNS.mkdir(parents=True, exist_ok=True)
+    for item in eval_items():
         try:
             evaluate_one(*item)
-        except Exception as exc:  # keep going: one broken run must not stop the others
+        except Exception as exc:  # noqa: BLE001
             print(f"FAILED {item[0]}: {exc!r}", flush=True)
 
 
@@ -302,7 +204,7 @@ def do_report() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     cols = [c for c, _, _ in METRICS] + ["timesteps", "wall-clock (s)"]
     table_rows, csv_rows = [], []
-    for cond in CONDITIONS:
+    for cond in conditions():
         groups: dict[str, list[dict[str, float]]] = {}
         order: list[str] = []
         for _, label, _ in [b for b in baselines() if b[0] == cond]:
@@ -423,29 +325,20 @@ def _learning_curves(cond: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("phase", choices=("train", "evaluate", "report", "all", "commands",
-                                      "evaluate-worker"))
-    p.add_argument("--jobs", type=int, default=2, help="runs in parallel (each uses 1 torch thread)")
-    p.add_argument("--worker", type=int, default=0, help=argparse.SUPPRESS)
+    p.add_argument("phase", choices=("evaluate", "report", "commands"))
     args = p.parse_args(argv)
-    if args.phase == "evaluate-worker":
-        evaluate_worker(args.worker, args.jobs)
-        return 0
     if args.phase == "commands":
-        for r in runs():
-            print(shlex.join(r.train_command()))
+        print(shlex.join(["predef", "sweep", "--grid", str(GRID.relative_to(ROOT))]))
         for cond, label, spec in baselines():
-            for cmd in eval_commands(spec, CONDITIONS[cond], RUNS / cond / label):
+            for cmd in eval_commands(spec, conditions()[cond], RUNS / cond / label):
                 print(shlex.join(cmd))
         for r in runs():
             for cmd in eval_commands(str(r.out.relative_to(ROOT)), r.run_config, r.out):
                 print(shlex.join(cmd))
         return 0
-    if args.phase in ("train", "all"):
-        do_train(args.jobs)
-    if args.phase in ("evaluate", "all"):
-        do_evaluate(args.jobs)
-    if args.phase in ("report", "all"):
+    if args.phase == "evaluate":
+        do_evaluate()
+    if args.phase == "report":
         do_report()
     return 0
 

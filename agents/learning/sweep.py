@@ -52,7 +52,6 @@ import json
 import os
 import shlex
 import socket
-import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -61,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
+from agents.learning._queue import Heartbeat, claim, reap_stale
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, open_storage, open_study
 from agents.learning.config import ALGOS, load_train_config
 from agents.learning.tune import TASK_RUN_CONFIGS, check_hyperparams
@@ -207,7 +207,8 @@ def _block_points(block: Mapping[str, Any], grid: Mapping[str, Any], base_dir: P
         elif isinstance(base, str) and base.endswith((".yaml", ".yml")):
             controller = _resolve(base, base_dir)
         else:
-            raise ConfigError(f"{where}: base must be one of {list(BASES)} or a controller YAML, got {base!r}")
+            raise ConfigError(f"{where}: base must be one of {list(BASES)} or a controller YAML, "
+                              f"got {base!r}")
         config = block.get("config")
         if isinstance(config, Mapping):
             config = config.get(algo)
@@ -260,79 +261,6 @@ def _open(grid: Grid, storage: str | None, create: bool):
     return study, store, retry
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _reap_stale(study: Any, retry: Any, heartbeat: int) -> list[int]:
-    """Fail (and re-queue) running points whose worker stopped; returns their trial numbers."""
-    optuna = import_optuna()
-    from optuna.trial import TrialState
-
-    optuna.storages.fail_stale_trials(study)  # RDB heartbeat (a no-op on the journal file)
-    host, now, reaped = socket.gethostname(), time.time(), []
-    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        worker = t.user_attrs.get("worker") or {}
-        beat = t.system_attrs.get("heartbeat")
-        if beat is None and t.datetime_start is not None:
-            beat = t.datetime_start.timestamp()
-        dead = worker.get("host") == host and not _alive(int(worker.get("pid", -1)))
-        if dead or (beat is not None and now - beat > 3 * heartbeat):
-            try:
-                if study._storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
-                    reaped.append(t.number)
-                    retry(study, study._storage.get_trial(t._trial_id))
-            except optuna.exceptions.UpdateFinishedTrialError:
-                pass
-    return reaped
-
-
-def _claim(study: Any):
-    """A WAITING point moved to RUNNING by this worker (None when the queue is empty)."""
-    optuna = import_optuna()
-    from optuna.trial import TrialState
-
-    for t in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
-        try:
-            if study._storage.set_trial_state_values(t._trial_id, state=TrialState.RUNNING):
-                return optuna.Trial(study, t._trial_id)
-        except optuna.exceptions.UpdateFinishedTrialError:
-            continue
-    return None
-
-
-class _Heartbeat:
-    """Records a running point's liveness every ``interval`` s (RDB: Optuna's heartbeat table;
-    else a ``heartbeat`` system attr)."""
-
-    def __init__(self, study: Any, trial_id: int, interval: int):
-        self.storage, self.trial_id, self.interval = study._storage, trial_id, interval
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        while True:
-            if hasattr(self.storage, "record_heartbeat") and self.storage.get_heartbeat_interval():
-                self.storage.record_heartbeat(self.trial_id)
-            self.storage.set_trial_system_attr(self.trial_id, "heartbeat", time.time())
-            if self.stop.wait(self.interval):
-                return
-
-    def __enter__(self):
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self.stop.set()
-        self.thread.join()
-
-
 # --- running -------------------------------------------------------------------------------------
 def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,
           max_points: int | None = None, wait: bool = False) -> dict[str, Any]:
@@ -354,8 +282,8 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
     points = {p.key: p for p in grid.points}
     done = 0
     while max_points is None or done < max_points:
-        _reap_stale(study, retry, grid.heartbeat)
-        trial = _claim(study)
+        reap_stale(study, retry, grid.heartbeat)
+        trial = claim(study)
         if trial is None:
             running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
             if wait and running:
@@ -369,7 +297,7 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
             continue
         point, run_dir = points[key], grid.out / key
         try:
-            with _Heartbeat(study, trial._trial_id, grid.heartbeat):
+            with Heartbeat(study, trial._trial_id, grid.heartbeat):
                 summary = train(point.algo, residual=point.residual, config_path=point.config,
                                 timesteps=point.timesteps, seed=point.seed, out=run_dir,
                                 run_config=PROJECT_ROOT / point.run_config,

@@ -377,7 +377,8 @@ def _add_tune(p: argparse.ArgumentParser) -> None:
     p.add_argument("--storage", default=None,
                    help="SQLAlchemy URL, e.g. postgresql://user:pw@host/db (default: DIR/study.log)")
     p.add_argument("--out", required=True, metavar="DIR", help="trial run directories (+ local study)")
-    p.add_argument("--config", default=None, help="train YAML to start from (default configs/train/ALGO.yaml)")
+    p.add_argument("--config", default=None,
+                   help="train YAML to start from (default configs/train/ALGO.yaml)")
     p.add_argument("--controller", default=None, help="base controller YAML (residual agents)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed train-config override")
     p.add_argument("--n-evaluations", type=int, default=5, help="evaluations per trial (pruner reports)")
@@ -385,10 +386,12 @@ def _add_tune(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", default="tpe", choices=sorted(SAMPLERS))
     p.add_argument("--pruner", default="median", choices=sorted(PRUNERS))
     p.add_argument("--config-out", default=None,
-                   help="tuned train config (default configs/train/tuned/<algo>[_residual]_<task>.yaml)")
+                   help="tuned train config (default: configs/train/tuned/, named by algo, "
+                        "residual, base and task)")
 
 
-@command("tune", "tune PPO/SAC/TD3 hyperparameters with Optuna (local file or shared PostgreSQL study)")(_add_tune)
+@command("tune", "tune PPO/SAC/TD3 hyperparameters with Optuna (local file or shared PostgreSQL study)")(
+    _add_tune)
 def _run_tune(args: argparse.Namespace) -> int:
     from agents.learning.training import _parse_kv
 

@@ -12,6 +12,7 @@ import pytest
 from agents.cli import main
 from agents.learning._storage import open_storage, open_study
 from agents.learning.config import load_train_config
+from agents.learning.tune import tune
 from tests.conftest import ROOT
 
 PREDEF = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))"]
@@ -24,21 +25,30 @@ TINY = ["--set", "n_envs=2", "--set", "hyperparams.n_steps=64", "--set", "hyperp
         "--timesteps", "128", "--n-evaluations", "1"]
 
 
+def _rc(argv) -> int:
+    """main's exit status, whether the error comes from argparse (SystemExit) or ConfigError."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
 def _tune_args(out, *extra, study="s", algo="ppo"):
     return ["tune", "--algo", algo, "--study", study, "--out", str(out),
             "--config-out", str(out / "tuned.yaml"), *TINY, *extra]
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--trials", "0"], "--trials must be a positive integer"),
-    (["--trials", "1", "--timesteps", "0"], "--timesteps must be a positive integer"),
-    (["--trials", "1", "--set", "hyperparams.not_a_ppo_arg=1"], "unknown hyperparameter(s) ['not_a_ppo_arg']"),
+    (["--trials", "0"], "--trials"),
+    (["--trials", "1", "--timesteps", "0"], "--timesteps"),
+    (["--trials", "1", "--set", "hyperparams.not_a_ppo_arg=1"],
+     "unknown hyperparameter(s) ['not_a_ppo_arg']"),
     (["--trials", "1", "--storage", "postgresql://nobody@127.0.0.1:1/none"], "is unreachable"),
     (["--trials", "1", "--storage", "nosuchdialect://x"], "--storage"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, extra, message):
     out = tmp_path / "tune"
-    assert main(_tune_args(out, *extra)) == 2
+    assert _rc(_tune_args(out, *extra)) == 2
     err = capsys.readouterr().err
     assert err.startswith("predef tune: error: ") and message in err
     assert not out.exists()
@@ -100,3 +110,12 @@ def test_two_workers_share_a_postgres_study(tmp_path, postgres_url):
     assert all(t.state.is_finished() for t in trials)
     workers = {t.user_attrs["worker"] for t in trials}
     assert len(workers) == 2 and all(sum(t.user_attrs["worker"] == w for t in trials) == 2 for w in workers)
+
+
+@pytest.mark.parametrize("trials, timesteps, message", [(0, 10, "--trials"), (1, -5, "--timesteps")])
+def test_library_tune_refuses_non_positive_counts(tmp_path, trials, timesteps, message):
+    from predef_env.config import ConfigError
+
+    with pytest.raises(ConfigError, match=f"{message} must be a positive integer"):
+        tune("ppo", trials, timesteps, "s", tmp_path / "t")
+    assert not (tmp_path / "t").exists()
