@@ -32,6 +32,10 @@ _LAZY_MODULES = {
     "load_policy_dir": "agents.learning.loader",
     "make_model": "agents.learning.model",
     "train": "agents.learning.training",
+    "build_vec_env": "agents.learning.vec_envs",
+    "VecResidualAction": "agents.learning.vec_envs",
+    "VecRescaleAction": "agents.learning.vec_envs",
+    "VecSelectObservation": "agents.learning.vec_envs",
 }
 
 __all__ = [

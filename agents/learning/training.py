@@ -7,13 +7,25 @@ directory with :func:`agents.learning.loader.load_policy_dir`, which returns a
 :mod:`agents.learning.config`, the wrapped environments :mod:`agents.learning.envs`, the
 models :mod:`agents.learning.model`, the callbacks :mod:`agents.learning.callbacks`.
 
-The training stack (one environment; ``n_envs`` copies in a ``DummyVecEnv``)::
+The training stack (``n_envs`` rows of one batched vector env,
+:func:`agents.learning.vec_envs.build_vec_env`)::
 
-    QuantizedElectromechEnv(run config env + env_overrides)      raw obs, u in rad/s^3
-      -> ResidualActionWrapper(base, scale)   [--residual]       a in [-1, 1]: u = u_base + scale a
-         or make_rescaled_env(u_limit)        [from scratch]     a in [-1, 1]: u = u_limit a
-      -> SelectObservation(drop obs_exclude)                     default drops t / T_j
-      -> Monitor -> DummyVecEnv -> VecNormalize(obs, reward as configured)
+    QuantizedElectromechVectorEnv(n_envs, run config env + env_overrides)  raw obs, u in rad/s^3
+      -> SB3VecEnvAdapter                                        an SB3 VecEnv (same-step resets)
+      -> VecResidualAction(base, scale)   [--residual]           a in [-1, 1]: u = u_base + scale a
+         or VecRescaleAction(u_limit)     [from scratch]         a in [-1, 1]: u = u_limit a
+      -> VecSelectObservation(drop obs_exclude)                  default drops t / T_j
+      -> VecMonitor -> VecNormalize(obs, reward as configured)
+
+The per-env stack of the same wrappers (:func:`agents.learning.envs.build_env`:
+ResidualActionWrapper or make_rescaled_env, SelectObservation) gives the same observations,
+rewards and episode ends row by row (tests/learning/test_vector_training.py); it supplies the
+spaces and settings saved in ``resolved_config.yaml``. The EvalCallback's episodes are the
+rows of one more vector env (row i plays held-out seed i at every evaluation). ``--backend
+sbx`` trains sbx-rl's (JAX) PPO/SAC/TD3 on the same stack (optional extra ``sbx``;
+from-scratch agents). Ctrl-C saves the model at that step as the newest checkpoint
+(``checkpoints/rl_model_<steps>_steps.zip`` + VecNormalize statistics and replay buffer),
+prints where, and ``predef train`` exits with 130.
 
 Episode length: training episodes default to ``t_final`` = 25 s (2 500 steps at dt = 0.01 s),
 5 s past T_j = 20 s, to get more episodes (more initial transients, the hard part) per
@@ -33,7 +45,7 @@ random actions, i.e. +-scale residuals.
 
 Files in the run directory: ``model.zip`` + ``vecnormalize.pkl`` (final), ``best_model.zip``
 + ``vecnormalize_best.pkl`` (best EvalCallback mean return), ``checkpoints/``,
-``evaluations.npz`` (EvalCallback log), ``monitor/`` (training episodes), ``tb/``
+``evaluations.npz`` (EvalCallback log), ``monitor/train.monitor.csv`` (VecMonitor: training episodes), ``tb/``
 (TensorBoard), ``resolved_config.yaml`` (everything needed to rebuild env, wrappers and base
 controller) and ``train_summary.json`` (timesteps, wall-clock, steps/s).
 
