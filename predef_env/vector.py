@@ -1,25 +1,21 @@
 """QuantizedElectromechVectorEnv: N environments stepped as numpy arrays.
 
-:class:`QuantizedElectromechVectorEnv` is a :class:`gymnasium.vector.VectorEnv` whose
-sub-environments are rows of arrays. It runs the same code as the single environment
-(:class:`predef_env.env.QuantizedElectromechEnv`): the batched kernel
-:meth:`HeldInputIntegrator.advance <predef_env.dynamics.HeldInputIntegrator.advance>`, the
-batched quantizer :meth:`Quantizer.batch <predef_env.quantizer.Quantizer.batch>`, and, from
-:mod:`predef_env.env`, :func:`task_reward`, :func:`observation_entries`, :func:`step_info`,
-:func:`load_disturbance` and :func:`episode_constants`; a template single env built from the
-same config supplies the spaces, scales and bounds. That is the
-``"arrays"`` backend; for a few environments (N <= ``LOOP_MAX_ENVS`` by default) the
-``"loop"`` backend steps N single envs in turn instead, because there the fixed cost of the
-array operations (hundreds of us per step) exceeds N single steps (tens of us each).
+A :class:`gymnasium.vector.VectorEnv` whose sub-environments are rows of arrays, running the
+single env's code (:class:`predef_env.env.QuantizedElectromechEnv`): the batched kernels
+(:mod:`predef_env.dynamics`, ``Quantizer.batch``) and, from :mod:`predef_env.env`,
+:func:`task_reward`, :func:`observation_entries` and :func:`step_info`; a template single env
+built from the same config supplies the spaces, scales and bounds. That is the ``"arrays"``
+backend; for a few environments (N <= ``LOOP_MAX_ENVS``) the ``"loop"`` backend steps N
+single envs in turn, as there the fixed cost of the array operations (hundreds of us per
+step) exceeds N single steps (tens of us each).
 
 Equivalence: each sub-environment has its own generator (``np_random`` of a single env) and
-consumes it in the single env's order (x(0), plant parameters, reference, disturbance phase,
-then measurement noise per observation; :mod:`predef_env.randomization`), so
-``reset(seed=[s_0, .., s_{N-1}])`` followed by the same actions reproduces N single
-environments reset with those seeds: states, obs, rewards, terminations, truncations and
-infos agree to rounding (1e-9; the batched kernel differs from the scalar path by a few
-ulp). Randomised tasks stay array code (:mod:`predef_env.vector_rows`: a plant per row,
-per-row multi-sine references and disturbance phases, noise served from blocks).
+consumes it in the single env's order (:mod:`predef_env.randomization`), so
+``reset(seed=[s_0, .., s_{N-1}])`` and the same actions reproduce N single envs reset with
+those seeds: states, obs, rewards, flags and infos agree to rounding (1e-9; the batched
+kernels differ from the scalar paths by a few ulp). Randomised tasks stay array code
+(:mod:`predef_env.vector_rows`: a plant per row, per-row references and phases, noise
+served from blocks).
 
 Autoreset (``metadata["autoreset_mode"]``, Gymnasium 1.x): ``NEXT_STEP`` (default, as
 Gymnasium's own vector envs): the step after an episode ends resets that sub-environment,
@@ -28,10 +24,9 @@ False. ``SAME_STEP``: the sub-environment is reset in the step it ends; the retu
 info are the reset ones, ``info["final_obs"]`` / ``info["final_info"]`` hold the last ones.
 ``DISABLED``: reset it yourself with ``reset(options={"reset_mask": mask})``.
 
-``info`` is a dict of (N,) arrays with the single env's keys, each with its ``_key`` mask as
-in :class:`gymnasium.vector.SyncVectorEnv` (:mod:`predef_env.vector_info`).
-
-:class:`predef_env.sb3.SB3VecEnvAdapter` presents it as a Stable-Baselines3 ``VecEnv``.
+``info``: (N,) arrays of the single env's keys with ``_key`` masks
+(:mod:`predef_env.vector_info`). :class:`predef_env.sb3.SB3VecEnvAdapter` presents the env
+as a Stable-Baselines3 ``VecEnv``.
 """
 
 from __future__ import annotations
@@ -58,7 +53,13 @@ from predef_env.env import (
     task_reward,
 )
 from predef_env.vector_info import INFO_DTYPES as _INFO_DTYPES
-from predef_env.vector_info import as_autoreset_mode, scatter_rows, stack_infos, with_masks
+from predef_env.vector_info import (
+    as_autoreset_mode,
+    reset_arguments,
+    scatter_rows,
+    stack_infos,
+    with_masks,
+)
 from predef_env.vector_render import VectorFrames
 from predef_env.vector_rows import EpisodeRows
 
@@ -214,27 +215,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         ``x0`` ((m,) or (N, m), rad, rad/s, rad/s^2) and ``reset_mask`` ((N,) bool).
         """
         n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed list must have num_envs={n} entries, got {len(seeds)}")
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"x0", "reset_mask"})
-        if unknown:
-            raise ConfigError(f"unknown reset option(s) {unknown}; allowed: ['reset_mask', 'x0']")
-        if "reset_mask" in options:
-            mask = options["reset_mask"]
-            if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,)):
-                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({n},)")
-            if not mask.any():
-                raise ValueError("options['reset_mask'] must contain at least one True value")
-            idx = np.flatnonzero(mask)
-        else:
-            idx = np.arange(n)
+        seeds, idx, options = reset_arguments(seed, options, n, ("x0",))
         x0_rows = self._x0_rows(options["x0"], idx) if "x0" in options else None
         obs, info = self._reset_rows(idx, seeds, x0_rows)
         if self._frames is not None:

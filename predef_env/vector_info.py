@@ -18,7 +18,8 @@ from gymnasium.vector import AutoresetMode
 from predef_env.config import ConfigError
 from predef_env.constraints import INFO_DTYPES as CONSTRAINT_INFO_DTYPES
 
-__all__ = ["INFO_DTYPES", "as_autoreset_mode", "with_masks", "stack_infos", "scatter_rows"]
+__all__ = ["INFO_DTYPES", "as_autoreset_mode", "reset_arguments", "with_masks", "stack_infos",
+           "scatter_rows"]
 
 INFO_DTYPES = {"t": np.float64, "u": np.float64, "q": np.float64, "e": np.float64,
                "yr": np.float64, "quantizer_switches": np.int64, "diverged": np.bool_,
@@ -34,6 +35,37 @@ def as_autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
             return member
     raise ConfigError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
                       f"got {mode!r}")
+
+
+def reset_arguments(seed: int | Sequence[int | None] | None, options: Mapping[str, Any] | None,
+                    n: int, option_keys: Sequence[str]) -> tuple[list, np.ndarray, dict[str, Any]]:
+    """``reset``'s seed and options as (seeds per sub-env, rows to reset, options).
+
+    seed: None (keep each generator), an int s (seeds s+i, as
+    :class:`~gymnasium.vector.SyncVectorEnv`) or a list of n ints/None. options: the
+    ``option_keys`` and ``reset_mask`` ((n,) bool, at least one True; default all rows).
+    """
+    if seed is None:
+        seeds: list[int | None] = [None] * n
+    elif isinstance(seed, (int, np.integer)):
+        seeds = [int(seed) + i for i in range(n)]
+    else:
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed list must have num_envs={n} entries, got {len(seeds)}")
+    options = dict(options or {})
+    allowed = sorted({*option_keys, "reset_mask"})
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown reset option(s) {unknown}; allowed: {allowed}")
+    if "reset_mask" not in options:
+        return seeds, np.arange(n), options
+    mask = options["reset_mask"]
+    if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,)):
+        raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({n},)")
+    if not mask.any():
+        raise ValueError("options['reset_mask'] must contain at least one True value")
+    return seeds, np.flatnonzero(mask), options
 
 
 def with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
