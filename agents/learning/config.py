@@ -26,6 +26,8 @@ __all__ = [
     "load_train_config",
     "train_run_config",
     "deep_update",
+    "PATH_KEYS",
+    "portable_paths",
 ]
 
 
@@ -138,3 +140,16 @@ def _resolve(p: str | Path, base_dir: Path) -> Path:
 def train_run_config(cfg: Mapping[str, Any]) -> RunConfig:
     """The run config a (loaded) train config names."""
     return load_run_config(cfg["run_config"])
+
+
+# keys of a loaded train config that hold file paths (saved portably, see portable_paths)
+PATH_KEYS = ("run_config", "controller", "config_path")
+
+
+def portable_paths(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """``cfg`` with the file paths of :data:`PATH_KEYS` as :func:`agents.paths.portable_path`
+    records them (``configs/...`` or relative to the project), as saved next to results."""
+    from agents.paths import portable_path
+
+    return {k: (portable_path(v) if k in PATH_KEYS and isinstance(v, str) else v)
+            for k, v in cfg.items()}

@@ -80,6 +80,44 @@ def hyperparams(cfg: Mapping[str, Any], residual: bool) -> dict[str, Any]:
     return hp
 
 
+# set by train() itself, not by hyperparams; read by make_model, not by the SB3 class
+_SET_BY_TRAIN = frozenset({"self", "env", "seed", "tensorboard_log", "verbose", "device",
+                           "_init_setup_model"})
+_MAKE_MODEL_KEYS = frozenset({"noise_type", "noise_std"})
+_POSITIVE_INTS = ("n_steps", "batch_size", "n_epochs", "buffer_size")
+_UNIT_INTERVAL = ("gamma", "tau", "gae_lambda")
+
+
+def check_hyperparams(cfg: Mapping[str, Any], residual: bool, backend: str = "sb3") -> None:
+    """Check the hyperparameters of a (loaded) train config before anything is built.
+
+    Every key must be an argument of the algorithm's class (or ``noise_type``/``noise_std``);
+    numbers are checked where their range is known (``learning_rate`` > 0, ``gamma``, ``tau``,
+    ``gae_lambda`` in (0, 1], ``n_steps``, ``batch_size``, ``n_epochs``, ``buffer_size``
+    integers >= 1, ``learning_starts`` >= 0). A ConfigError names the key.
+    """
+    import inspect
+
+    from predef_env.config import check_int, check_positive, reject_unknown
+
+    hp = hyperparams(cfg, residual)
+    cls = algo_class(cfg["algo"], backend)
+    allowed = (set(inspect.signature(cls.__init__).parameters) - _SET_BY_TRAIN) | _MAKE_MODEL_KEYS
+    reject_unknown(f"hyperparams of {cfg['algo']}", hp, allowed)
+    where = "hyperparams."
+    lr = hp.get("learning_rate")
+    if lr is not None and not callable(lr) and not isinstance(lr, str):
+        check_positive(where + "learning_rate", lr)
+    for key in _UNIT_INTERVAL:
+        if key in hp and not check_positive(where + key, hp[key]) <= 1.0:
+            raise ConfigError(f"{where}{key} must lie in (0, 1], got {hp[key]!r}")
+    for key in _POSITIVE_INTS:
+        if key in hp:
+            check_int(where + key, hp[key], 1)
+    if "learning_starts" in hp:
+        check_int(where + "learning_starts", hp["learning_starts"], 0)
+
+
 def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
                tb_dir: str | None = None, verbose: int = 0, backend: str = "sb3"):
     """The SB3 (or sbx) model of a (loaded) train config on ``venv``; residual agents

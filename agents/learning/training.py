@@ -55,9 +55,9 @@ Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` sta
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
+import shutil
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -66,12 +66,21 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.cli import command
-from agents.learning.config import ALGOS, load_train_config, train_run_config
+from agents.arguments import controller_config_arg, run_config_arg, train_config_arg
+from agents.cli import add_out, command
+from agents.learning.config import ALGOS, load_train_config, portable_paths, train_run_config
 from agents.learning.envs import build_env, feature_names
-from agents.learning.model import BACKENDS, check_zero_initial_action, hyperparams, make_model
+from agents.learning.model import (
+    BACKENDS,
+    check_hyperparams,
+    check_zero_initial_action,
+    hyperparams,
+    make_model,
+)
+from agents.outputs import check_run_dir, dumps_json, write_json
+from agents.paths import resolve_config
 from agents.run_config import controller_dict
-from predef_env.config import ConfigError, dump_yaml
+from predef_env.config import ConfigError, check_int, dump_yaml
 
 __all__ = ["train"]
 
@@ -91,7 +100,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
           env_overrides: Mapping[str, Any] | None = None,
           overrides: Mapping[str, Any] | None = None, progress_bar: bool = True,
           verbose: int = 0, resume: bool = False, backend: str = "sb3",
-          callback_after_eval: Any = None) -> dict[str, Any]:
+          callback_after_eval: Any = None, overwrite: bool = False) -> dict[str, Any]:
     """Train one agent and save everything into ``out``; returns the train summary.
 
     Args:
@@ -115,6 +124,13 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         callback_after_eval: an SB3 callback run after each EvalCallback evaluation (its
             ``parent`` is the EvalCallback; returning False stops training), e.g. a tuning
             trial's pruning report.
+        overwrite: replace an ``out`` that already holds files (without it, and without
+            ``resume``, such an ``out`` is refused before anything is built).
+
+    Every setting (train config keys, hyperparameters, ``timesteps`` >= 1, the run
+    directory) is checked before training starts. ``model.zip`` and ``train_summary.json``
+    (written last) appear only when training completes; an interrupted run leaves only
+    ``checkpoints/`` (continue it with ``resume``).
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
@@ -128,13 +144,17 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
 
     cfg = load_train_config(algo, config_path, overrides)
     if run_config is not None:
-        cfg["run_config"] = str(Path(run_config).resolve())
+        cfg["run_config"] = str(resolve_config(run_config, "run", what="run_config"))
     if controller is not None:
-        cfg["controller"] = str(Path(controller).resolve())
+        cfg["controller"] = str(resolve_config(controller, "controller", what="controller"))
     if env_overrides:
         cfg["env_overrides"] = {**cfg["env_overrides"], **env_overrides}
-    timesteps = int(timesteps if timesteps is not None else cfg.get("n_timesteps", 10_000))
+    timesteps = timesteps if timesteps is not None else cfg.get("n_timesteps", 10_000)
+    timesteps = check_int("timesteps", timesteps, 1)
+    check_hyperparams(cfg, residual, backend)
     out = Path(out)
+    if not resume:
+        _prepare_run_dir(out, overwrite)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(int(cfg["torch_threads"]))
     set_random_seed(seed)  # python random, numpy, torch: the one place seeds are set
@@ -224,10 +244,22 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
                "initial_max_abs_action": initial_action, "n_envs": n_envs, "backend": backend,
                "resumed_from_steps": ckpt.steps if ckpt is not None else None,
                "torch_threads": int(cfg["torch_threads"]), "platform": platform.platform()}
-    (out / "train_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(summary, out / "train_summary.json")  # last: the run is complete
     venv.close()
     eval_env.close()
     return summary
+
+
+def _prepare_run_dir(out: Path, overwrite: bool) -> None:
+    """Refuse an ``out`` that holds files unless ``overwrite``; with it, empty ``out`` now.
+
+    Training writes in place (checkpoints must survive an interruption, for ``resume``),
+    so completeness is marked by ``train_summary.json``, written last.
+    """
+    check_run_dir(out, overwrite)
+    if overwrite and out.is_dir():
+        for child in out.iterdir():
+            shutil.rmtree(child) if child.is_dir() and not child.is_symlink() else child.unlink()
 
 
 def save_interrupted(model: Any, out: Path) -> Path:
@@ -263,7 +295,7 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
     base = env0.unwrapped
     names, keep = feature_names(cfg, base, residual)
     run = train_run_config(cfg)
-    out = {k: v for k, v in cfg.items() if k not in ("hyperparams",)}
+    out = {k: v for k, v in portable_paths(cfg).items() if k not in ("hyperparams",)}
     out.update({
         "residual_agent": residual, "seed": seed, "timesteps": timesteps,
         "hyperparams_resolved": {k: (v if not isinstance(v, Mapping) else dict(v))
@@ -304,12 +336,15 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", required=True, choices=ALGOS)
     p.add_argument("--residual", action="store_true",
                    help="learn a residual u = u_base + scale*a on top of the analytic controller")
-    p.add_argument("--config", default=None, help="train YAML (default configs/train/ALGO.yaml)")
-    p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: YAML)")
+    p.add_argument("--config", default=None, type=train_config_arg,
+                   help="train YAML or shipped name (default configs/train/ALGO.yaml)")
+    p.add_argument("--timesteps", type=int, default=None, help="environment steps, >= 1 (default: YAML)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, help="run directory")
-    p.add_argument("--run-config", default=None, help="run config YAML (default: the train YAML's)")
-    p.add_argument("--controller", default=None, help="base controller YAML (residual agents)")
+    add_out(p, help="run directory (a new or empty one; see --overwrite)")
+    p.add_argument("--run-config", default=None, type=run_config_arg,
+                   help="run config YAML or shipped name (default: the train YAML's)")
+    p.add_argument("--controller", default=None, type=controller_config_arg,
+                   help="base controller YAML or shipped name (residual agents)")
     p.add_argument("--env", action="append", metavar="KEY=VALUE",
                    help="env setting for training and evaluation, e.g. v0_max=24 (repeatable)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
@@ -328,9 +363,9 @@ def _run_train(args: argparse.Namespace) -> int:
                         timesteps=args.timesteps, seed=args.seed, out=args.out,
                         run_config=args.run_config, controller=args.controller,
                         env_overrides=_parse_kv(args.env, "--env"), overrides=_parse_kv(args.set, "--set"),
-                        progress_bar=not args.no_progress_bar, verbose=args.verbose,
-                        backend=args.backend)
+                        progress_bar=not (args.no_progress_bar or args.quiet),
+                        verbose=args.verbose, backend=args.backend, overwrite=args.overwrite)
     except KeyboardInterrupt:  # train() saved the last checkpoint and said where
         return 130
-    print(json.dumps(summary, indent=2))
+    print(dumps_json(summary))
     return 0
