@@ -43,7 +43,8 @@ def main() -> None:
                 cells.append(f"{r['settled_by_Tj']:.0%} / {_g(r['T_s_max'])} / "
                              f"{_g(r['max_err_after_Tj_median'])}")
         n = s["rows"][0]["n"]
-        lines.append(f"| {LABEL[f.name.split('_dt')[0]]} | {s['dt']:g} | {s['hold']} | {n} | "
+        label = LABEL[f.name.split("_dt")[0]] + (" (short T_j)" if f.name.endswith("_short") else "")
+        lines.append(f"| {label} | {s['dt']:g} | {s['hold']} | {n} | "
                      + " | ".join(cells) + " |")
     (HERE / "overview.md").write_text("\n".join(lines).replace("max|e|", "max\\|e\\|") + "\n")
     print((HERE / "overview.md").read_text(), end="")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# T_j sweeps of docs/REPRODUCTION.md section 5 (issue 13): the paper's constants and the tuned
+# T_j sweeps of docs/REPRODUCTION.md section 4 (issue 13): the paper's constants and the tuned
 # set on both plant presets, p held and p*T_j held, at dt = 0.01 s (n = 200 start states, 40 s
-# horizon) and dt = 1e-3 s (n = 32, horizon T_j + 10 s). About 12 min of one idle core.
+# horizon) and dt = 1e-3 s (n = 32, horizon T_j + 10 s). About 15 min of one idle core (it took 40 min on the shared
+# 2-core machine, in three processes).
 # Usage (repository root): bash results/tj_sweep/regenerate.sh
 set -euo pipefail
 export OMP_NUM_THREADS=1
@@ -20,4 +21,7 @@ for name in paper dawson1994 tuned tuned_paper_plant; do
       --dt 1e-3 --t-final-after 10 --out results/tj_sweep/${name}_dt1e-3_hold${hold}
   done
 done
+# below the natural settling time of the tuned set (p T_j held: T_j >= 0.097 s keeps p < 0.5)
+predef sweep-tj --config configs/tuned.yaml --tj 0.1 0.2 0.3 --hold pT --n 200 --seed 0 \
+  --out results/tj_sweep/tuned_dt0.01_holdpT_short
 python results/tj_sweep/overview.py
