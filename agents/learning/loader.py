@@ -18,7 +18,7 @@ import numpy as np
 
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
-from agents.learning.residual import rescale_action
+from agents.learning.residual import rescale_map
 from agents.paths import CONFIG_DIR
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
@@ -55,6 +55,7 @@ class LearnedPolicy:
             self.u_max = float(resolved["env_resolved"]["u_max_resolved"])
         else:
             self.u_limit = float(resolved["u_limit_resolved"])
+            self._to_u = rescale_map(self.u_limit)
 
     @property
     def eta_hat(self) -> np.ndarray:
@@ -110,13 +111,8 @@ class LearnedPolicy:
         if self.residual:
             u = (u_base + self.scale * a).astype(np.float32)
         else:
-            u = rescale_action_f32(a, self.u_limit)
+            u = self._to_u(a)
         return (u[0] if single else u), state
-
-
-def rescale_action_f32(a: np.ndarray, u_limit: float) -> np.ndarray:
-    """The from-scratch agent's a in [-1, 1] -> u on [-u_limit, u_limit], in float32."""
-    return rescale_action(a.astype(np.float32), u_limit)
 
 
 def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> LearnedPolicy:

@@ -25,7 +25,8 @@ from gymnasium import spaces
 from gymnasium.wrappers import RescaleAction
 from gymnasium.wrappers.utils import rescale_box
 
-__all__ = ["ResidualActionWrapper", "LimitActionSpace", "make_rescaled_env", "rescale_action"]
+__all__ = ["ResidualActionWrapper", "LimitActionSpace", "make_rescaled_env", "rescale_action",
+           "rescale_map"]
 
 
 class ResidualActionWrapper(gym.Wrapper):
@@ -154,13 +155,23 @@ def make_rescaled_env(env: gym.Env, u_limit: float | None = None) -> gym.Env:
     return RescaleAction(LimitActionSpace(env, u_limit), np.float32(-1.0), np.float32(1.0))
 
 
-def rescale_action(a: np.ndarray, u_limit: float) -> np.ndarray:
-    """The map of :func:`make_rescaled_env` outside the wrapper stack (float32, rad/s^3).
+def rescale_map(u_limit: float, shape: tuple[int, ...] = (1,)):
+    """The map of :func:`make_rescaled_env` as a function a -> u (float32, rad/s^3), built once.
 
     Uses Gymnasium's own ``rescale_box`` so the arithmetic is that of ``RescaleAction``, then
     clips to [-u_limit, u_limit] as :class:`LimitActionSpace` does.
     """
-    box = spaces.Box(-u_limit, u_limit, np.shape(a)[-1:] or (1,), np.float32)
+    box = spaces.Box(-u_limit, u_limit, shape, np.float32)
     _, _, to_env = rescale_box(box, np.float32(-1.0), np.float32(1.0))
-    u = to_env(np.asarray(a, dtype=np.float32))
-    return np.clip(u, box.low, box.high).astype(np.float32)
+    low, high = box.low, box.high
+
+    def to_u(a: np.ndarray) -> np.ndarray:
+        return np.clip(to_env(np.asarray(a, dtype=np.float32)), low, high).astype(np.float32)
+
+    return to_u
+
+
+def rescale_action(a: np.ndarray, u_limit: float) -> np.ndarray:
+    """The map of :func:`make_rescaled_env` outside the wrapper stack (float32, rad/s^3);
+    see :func:`rescale_map` (which builds it once for repeated calls)."""
+    return rescale_map(u_limit, np.shape(a)[-1:] or (1,))(a)

@@ -28,11 +28,11 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.wrappers.utils import rescale_box
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from agents.learning.config import train_run_config
 from agents.learning.envs import base_controller, eval_env_settings, feature_names
+from agents.learning.residual import rescale_map
 from agents.run_config import env_settings, make_env
 from predef_env import QuantizedElectromechVectorEnv
 from predef_env.sb3 import SB3VecEnvAdapter
@@ -78,15 +78,12 @@ class VecRescaleAction(VecEnvWrapper):
             raise ValueError(f"u_limit must be > 0 (rad/s^3), got {u_limit!r}")
         shape = venv.action_space.shape
         super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, shape, np.float32))
-        # The map of rescale_action (Gymnasium's rescale_box), built once: per call it would
-        # build two Box spaces, a large share of an evaluation step.
-        box = spaces.Box(-self.u_limit, self.u_limit, shape, np.float32)
-        self._low, self._high = box.low, box.high
-        _, _, self._to_env = rescale_box(box, np.float32(-1.0), np.float32(1.0))
+        # Built once: per call, rescale_action would build two Box spaces (a large share of
+        # an evaluation step).
+        self._to_u = rescale_map(self.u_limit, shape)
 
     def step_async(self, actions: np.ndarray) -> None:
-        u = self._to_env(np.asarray(actions, dtype=np.float32))
-        self.venv.step_async(np.clip(u, self._low, self._high).astype(np.float32))
+        self.venv.step_async(self._to_u(actions))
 
     def reset(self) -> np.ndarray:
         return self.venv.reset()
