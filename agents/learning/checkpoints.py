@@ -36,28 +36,36 @@ class Checkpoint:
     replay_buffer: Path | None
 
 
-def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
-    """The checkpoint with the most env steps in ``run_dir/checkpoints`` (None if there is none).
-
-    A model file that cannot be opened as a zip (a worker killed while writing it) is skipped.
-    """
+def _complete_zip(path: Path) -> bool:
+    """A model zip SB3 finished writing (it holds ``data``; a killed writer leaves less)."""
     import zipfile
 
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return "data" in zf.namelist() and zf.testzip() is None
+    except (zipfile.BadZipFile, OSError):
+        return False
+
+
+def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
+    """The newest complete checkpoint in ``run_dir/checkpoints`` (None if there is none).
+
+    Complete: the model zip holds SB3's ``data`` entry and every companion kind the run
+    writes (VecNormalize, replay buffer: whichever any checkpoint has) exists for the same
+    step count. A worker killed while writing leaves the newest one incomplete; the one
+    before it is used.
+    """
     folder = Path(run_dir) / "checkpoints"
-    found = []
-    for f in folder.glob(f"{PREFIX}_*_steps.zip") if folder.is_dir() else ():
-        m = _MODEL_RE.match(f.name)
-        if m and zipfile.is_zipfile(f):
-            found.append((int(m.group(1)), f))
-    if not found:
+    if not folder.is_dir():
         return None
-    steps, model = max(found)
-
-    def beside(kind: str) -> Path | None:
-        p = folder / f"{PREFIX}_{kind}_{steps}_steps.pkl"
-        return p if p.is_file() else None
-
-    return Checkpoint(steps, model, beside("vecnormalize"), beside("replay_buffer"))
+    found = sorted(((int(m.group(1)), f) for f in folder.glob(f"{PREFIX}_*_steps.zip")
+                    if (m := _MODEL_RE.match(f.name))), reverse=True)
+    kinds = [k for k in ("vecnormalize", "replay_buffer") if any(folder.glob(f"{PREFIX}_{k}_*_steps.pkl"))]
+    for steps, model in found:
+        extra = {k: folder / f"{PREFIX}_{k}_{steps}_steps.pkl" for k in kinds}
+        if all(f.is_file() and f.stat().st_size > 0 for f in extra.values()) and _complete_zip(model):
+            return Checkpoint(steps, model, extra.get("vecnormalize"), extra.get("replay_buffer"))
+    return None
 
 
 def resume_model(algo_cls: type, ckpt: Checkpoint, venv: Any, tb_dir: str | None = None,

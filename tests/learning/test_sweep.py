@@ -134,3 +134,21 @@ def test_two_workers_on_postgres_run_each_point_once(tmp_path, postgres_url):
     assert len(_rows(tmp_path)) == 4
     st = sweep_status(path, storage=postgres_url)
     assert (st["done"], st["left"]) == (4, 0)
+
+
+def test_latest_checkpoint_skips_one_a_killed_writer_left_incomplete(tmp_path):
+    import zipfile
+
+    from agents.learning.checkpoints import latest_checkpoint
+
+    ck = tmp_path / "checkpoints"
+    ck.mkdir()
+    for steps in (100, 200, 300):
+        with zipfile.ZipFile(ck / f"rl_model_{steps}_steps.zip", "w") as zf:
+            zf.writestr("data", "{}")
+        if steps != 300:  # 300: killed before its VecNormalize was written
+            (ck / f"rl_model_vecnormalize_{steps}_steps.pkl").write_bytes(b"x")
+    (ck / "rl_model_200_steps.zip").write_bytes((ck / "rl_model_200_steps.zip").read_bytes()[:10])
+    found = latest_checkpoint(tmp_path)
+    assert found.steps == 100 and found.vecnormalize.name == "rl_model_vecnormalize_100_steps.pkl"
+    assert latest_checkpoint(tmp_path / "none") is None
