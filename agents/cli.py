@@ -127,6 +127,7 @@ SUBCOMMAND_MODULES = (
     "agents.learning.training",
     "agents.learning.tune",
     "agents.learning.sweep",
+    "agents.experiments.report",
 )
 
 

@@ -1,0 +1,456 @@
+"""``predef report``: the leaderboard and the verdict tables from committed results (issue 12).
+
+``predef report --results results/rl/verdict [--results DIR ...] --out docs/`` collects
+
+* **learned runs**: the rows of ``DIR/results.csv`` (a ``predef sweep`` table), or, for a folder
+  without one, every run directory below it (a ``predef train`` output: ``model.zip`` and
+  ``resolved_config.yaml``);
+* **analytic rows**: paper, tuned, classical, PID and oracle (``configs/controller/*.yaml``) on
+  each RL task, through the task adapter (:mod:`agents.control.task_adapter`), stored under
+  ``--analytic`` (default ``results/rl/analytic/<task>/<policy>/``).
+
+Each policy's stored evaluation is ``<run>/evaluation/`` (``predef evaluate``: 20 episodes,
+seed 0, so every policy meets the same start states and references) and
+``<run>/montecarlo/summary.json`` (``predef montecarlo``: 1000 starts, norms 1e-2..3, seed 0).
+A missing one is computed and stored first (``--no-compute``: an error instead), so a
+report from committed results computes nothing and every number comes from this command.
+
+Written: ``OUT/LEADERBOARD.md`` (every policy x task: normalised score, IAE, Monte Carlo
+settled fraction as IQM with 95 % stratified-bootstrap intervals, the worst max |e| after
+T_j, the probability of improving on the tuned controller), ``OUT/figures/rl/`` (performance
+profiles, learning curves with IQM bands) and, in ``OUT/RL_RESULTS.md``, the part between
+``<!-- predef report: begin -->`` and ``<!-- predef report: end -->`` (the same tables and the
+issue-12 target verdicts); ``--best DIR`` copies each task's best learned run (highest IQM
+normalised score over the evaluation episodes) to ``DIR/<task>/`` with its evaluation.
+Statistics: :mod:`agents.experiments.stats`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import math
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.cli import command
+from agents.paths import CONFIG_DIR, PROJECT_ROOT
+from predef_env.config import ConfigError
+
+__all__ = ["ANALYTIC", "PolicyRun", "find_runs", "analytic_runs", "load_evaluation", "report",
+           "targets", "MARK_BEGIN", "MARK_END"]
+
+RL_TASKS = ("predef_env/QuantizedElectromechRL-v0", "predef_env/QuantizedElectromechRL-Robust-v0")
+ANALYTIC = ("paper", "tuned", "classical", "pid", "oracle")
+EPISODES, MC_STARTS, SEED = 20, 1000, 0
+MARK_BEGIN, MARK_END = "<!-- predef report: begin -->", "<!-- predef report: end -->"
+MAX_ERROR_TARGET = 0.01  # rad, issue 12 item 5
+PROFILE_TAUS = np.linspace(0.0, 110.0, 111)
+
+
+@dataclasses.dataclass
+class PolicyRun:
+    """One trained run or one analytic controller on one task."""
+
+    task: str  # registered id
+    agent: str  # ppo, sac_res_tuned, ..., or an analytic name
+    seed: int | None
+    run_dir: Path  # where its evaluation/ and montecarlo/ are stored
+    policy_spec: str  # for predef evaluate --policy
+    run_config: str | None  # None: the model directory's own
+    budget: int | None = None
+    timesteps: int | None = None
+    stopped_by: str | None = None
+
+    @property
+    def learned(self) -> bool:
+        return self.agent not in ANALYTIC
+
+
+def _short(task: str) -> str:
+    return task.split("/")[-1]
+
+
+def _rel(path: Path) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(PROJECT_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def _agent_name(resolved: dict[str, Any]) -> str:
+    algo = resolved["algo"]
+    if not resolved.get("residual_agent"):
+        return algo
+    ctrl = Path(str(resolved.get("controller") or "paper")).stem
+    return f"{algo}_res" + ("" if ctrl == "paper" else f"_{ctrl}")
+
+
+def _train_summary(run_dir: Path) -> dict[str, Any]:
+    from agents.outputs import read_json
+
+    f = run_dir / "summary.json"
+    return read_json(f) if f.exists() else {}
+
+
+def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
+    """Learned runs of each ``results`` folder (its results.csv, else the run dirs below it)."""
+    import yaml
+
+    runs = []
+    for folder in map(Path, results):
+        if not folder.is_dir():
+            raise ConfigError(f"--results {folder}: no such folder")
+        table = folder / "results.csv"
+        if table.exists():
+            with table.open() as fh:
+                for row in csv.DictReader(fh):
+                    run_dir = PROJECT_ROOT / row["run_dir"]
+                    s = _train_summary(run_dir)
+                    runs.append(PolicyRun(row["task"], row["agent"], int(row["seed"]), run_dir,
+                                          str(run_dir), None, int(row["budget"]),
+                                          int(row["timesteps"]), s.get("stopped_by")))
+            continue
+        for cfg_file in sorted(folder.rglob("resolved_config.yaml")):
+            run_dir = cfg_file.parent
+            if not (run_dir / "model.zip").exists():
+                continue
+            resolved = yaml.safe_load(cfg_file.read_text())
+            task = (resolved.get("run_config_resolved") or {}).get("env_id")
+            if task not in RL_TASKS:
+                continue
+            s = _train_summary(run_dir)
+            runs.append(PolicyRun(task, _agent_name(resolved), int(resolved["seed"]), run_dir,
+                                  str(run_dir), None, int(resolved["timesteps"]),
+                                  s.get("timesteps"), s.get("stopped_by")))
+    return runs
+
+
+def analytic_runs(root: str | Path, tasks: Sequence[str] = RL_TASKS) -> list[PolicyRun]:
+    """The analytic rows of each task, stored under ``root/<task>/<name>/``."""
+    from agents.learning.tune import TASK_RUN_CONFIGS
+
+    return [PolicyRun(task, name, None, Path(root) / _short(task) / name,
+                      str(CONFIG_DIR / "controller" / f"{name}.yaml"), str(TASK_RUN_CONFIGS[task]))
+            for task in tasks for name in ANALYTIC]
+
+
+def _read_episodes(path: Path) -> dict[str, np.ndarray]:
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    keys = ("return", "normalized_score", "iae", "max_abs_error_after_T", "settled_by_T", "duration")
+    out = {}
+    for k in keys:
+        vals = []
+        for r in rows:
+            v = r.get(k, "nan")
+            vals.append(float({"True": 1, "False": 0}.get(v, v)) if v != "" else math.nan)
+        out[k] = np.array(vals)
+    return out
+
+
+def load_evaluation(run: PolicyRun, compute: bool = True) -> dict[str, Any]:
+    """The stored evaluation and Monte Carlo of ``run`` (computed first when missing)."""
+    from agents.experiments.evaluate import evaluate
+    from agents.experiments.montecarlo import montecarlo
+    from agents.outputs import read_json
+
+    ev_dir, mc_dir = run.run_dir / "evaluation", run.run_dir / "montecarlo"
+    if not (ev_dir / "episodes.csv").exists():
+        if not compute:
+            raise ConfigError(f"{_rel(ev_dir)} is missing (run without --no-compute to make it)")
+        evaluate(run.policy_spec, run.run_config, episodes=EPISODES, seed=SEED, out=ev_dir,
+                 overwrite=True)
+    if not (mc_dir / "summary.json").exists():
+        if not compute:
+            raise ConfigError(f"{_rel(mc_dir)} is missing (run without --no-compute to make it)")
+        montecarlo(run.run_config, n=MC_STARTS, seed=SEED, out=mc_dir, policy_spec=run.policy_spec,
+                   plots=False, overwrite=True)
+    mc = read_json(mc_dir / "summary.json")
+    ts = np.array(mc["settling_times"], dtype=float)
+    maxerr = np.array(mc["max_abs_error_after_T"], dtype=float)
+    from predef_env import normalized_score
+
+    episodes = _read_episodes(ev_dir / "episodes.csv")
+    # from the stored returns and today's reference returns (a new anchor needs no re-evaluation)
+    episodes["normalized_score"] = np.array([normalized_score(run.task, r) for r in episodes["return"]])
+    return {"episodes": episodes,
+            "mc_settled": (ts <= float(mc["predefined_time"])).astype(float),
+            "mc_max_error": maxerr, "mc_diverged": int(mc["diverged"]), "mc_n": int(mc["n"])}
+
+
+def _curve(run: PolicyRun) -> tuple[np.ndarray, np.ndarray] | None:
+    from predef_env import normalized_score
+
+    f = run.run_dir / "evaluations.npz"
+    if not run.learned or not f.exists():
+        return None
+    d = np.load(f)
+    return d["timesteps"], np.array([normalized_score(run.task, r) for r in d["results"].mean(axis=1)])
+
+
+# --- aggregation ---------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Row:
+    """One leaderboard row: a policy (all its seeds) on a task."""
+
+    task: str
+    agent: str
+    runs: list[PolicyRun]
+    evals: list[dict[str, Any]]
+
+    @property
+    def learned(self) -> bool:
+        return self.runs[0].learned
+
+    def matrix(self, key: str) -> np.ndarray:
+        m = np.stack([e["episodes"][key] for e in self.evals])
+        if key == "iae":  # an episode that diverged: the cap (40 s at pi rad)
+            m = np.where(np.isfinite(m), m, 40.0 * math.pi)
+        return m
+
+    def settled(self) -> np.ndarray:
+        return np.stack([e["mc_settled"] for e in self.evals])
+
+    def worst_mc_error(self) -> float:
+        return float(max(np.nanmax(np.where(np.isfinite(e["mc_max_error"]), e["mc_max_error"], np.inf))
+                         for e in self.evals))
+
+    def ended_early(self) -> int:
+        return int(sum(np.sum(e["episodes"]["duration"] < 40.0 - 1e-9) for e in self.evals))
+
+
+def _rows(runs: list[PolicyRun], compute: bool) -> list[Row]:
+    groups: dict[tuple[str, str], list[PolicyRun]] = {}
+    for r in runs:
+        groups.setdefault((r.task, r.agent), []).append(r)
+    return [Row(t, a, rs, [load_evaluation(r, compute) for r in rs]) for (t, a), rs in groups.items()]
+
+
+def _stats(rows: list[Row], reps: int) -> dict[tuple[str, str], dict[str, Any]]:
+    from agents.experiments import stats
+
+    out = {}
+    by_task: dict[str, list[Row]] = {}
+    for r in rows:
+        by_task.setdefault(r.task, []).append(r)
+    for task, trs in by_task.items():
+        score = stats.interval_estimates({r.agent: r.matrix("normalized_score") for r in trs}, "iqm", reps)
+        iae = stats.interval_estimates({r.agent: r.matrix("iae") for r in trs}, "iqm", reps)
+        settled = stats.interval_estimates({r.agent: r.settled() for r in trs}, "iqm_of_run_means", reps)
+        tuned = next((r for r in trs if r.agent == "tuned"), None)
+        for r in trs:
+            poi = None
+            if tuned is not None and r.learned:
+                poi = stats.probability_of_improvement(r.matrix("normalized_score"),
+                                                       tuned.matrix("normalized_score"), reps)
+            out[(task, r.agent)] = {"score": score[r.agent], "iae": iae[r.agent],
+                                    "settled": settled[r.agent], "poi": poi}
+    return out
+
+
+def _order(rows: list[Row]) -> list[Row]:
+    return sorted(rows, key=lambda r: (RL_TASKS.index(r.task) if r.task in RL_TASKS else 9,
+                                       r.learned, r.agent if r.learned else ANALYTIC.index(r.agent)))
+
+
+def _fmt(x: float) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.3g}"
+
+
+def _table(rows: list[Row], st: dict, task: str) -> list[str]:
+    lines = [f"### {_short(task)}", "",
+             "| policy | runs | env steps (budget; stopped by) | normalised score, IQM [95 % CI] | "
+             "IAE (rad s), IQM [95 % CI] | settled by T_j (MC, 1000), IQM [95 % CI] | "
+             "worst max\\|e\\| after T_j (MC, rad) | episodes ended early (of 20 x runs) | "
+             "P(score > tuned) [95 % CI] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in _order([r for r in rows if r.task == task]):
+        s = st[(task, r.agent)]
+        if r.learned:
+            steps = sorted({x.timesteps or 0 for x in r.runs})
+            stops = sorted({x.stopped_by or "?" for x in r.runs})
+            budgets = sorted({x.budget or 0 for x in r.runs})
+            budget = f"{'/'.join(map(str, steps))} ({'/'.join(map(str, budgets))}; {'/'.join(stops)})"
+        else:
+            budget = "analytic"
+        poi = s["poi"].format(".2f") if s["poi"] is not None else "-"
+        lines.append(f"| {r.agent} | {len(r.runs)} | {budget} | {s['score'].format('.1f')} | "
+                     f"{s['iae'].format('.3g')} | {s['settled'].format('.3f')} | "
+                     f"{_fmt(r.worst_mc_error())} | {r.ended_early()} | {poi} |")
+    return lines + [""]
+
+
+def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
+    """The issue-12 targets: (target, verdict, measurement)."""
+    out = []
+    v0, robust = RL_TASKS
+    learned = [r for r in rows if r.task == v0 and r.learned]
+    if not learned:
+        out.append(("RL-v0: best learned policy settles 100 % of 1000 MC starts, worst max|e| after "
+                    "T_j <= 0.01 rad", "not yet measured", "no learned run on RL-v0"))
+    else:
+        best = max(learned, key=lambda r: (st[(v0, r.agent)]["settled"].point, -r.worst_mc_error()))
+        runs_ok = [(x.seed, float(np.mean(e["mc_settled"])), float(np.nanmax(e["mc_max_error"])))
+                   for x, e in zip(best.runs, best.evals)]
+        top = max(runs_ok, key=lambda t: (t[1], -t[2]))
+        met = top[1] == 1.0 and top[2] <= MAX_ERROR_TARGET
+        out.append(("RL-v0: best learned policy settles 100 % of 1000 MC starts, worst max|e| after "
+                    "T_j <= 0.01 rad", "met" if met else "not met",
+                    f"best run {best.agent} seed {top[0]}: {100 * top[1]:.1f} % settled, worst "
+                    f"max|e| after T_j {top[2]:.3g} rad"))
+    tuned = next((r for r in rows if r.task == v0 and r.agent == "tuned"), None)
+    res = [r for r in rows if r.task == v0 and r.learned and r.agent.endswith("_res_tuned")]
+    t2 = "RL-v0: a residual on the tuned controller cuts its IAE by >= 50 % at 100 % settled"
+    if tuned is None or not res:
+        out.append((t2, "not yet measured", "no residual-on-tuned run on RL-v0 finished"))
+    else:
+        t_iae = st[(v0, "tuned")]["iae"].point
+        cuts = [(r.agent, 1 - st[(v0, r.agent)]["iae"].point / t_iae, st[(v0, r.agent)]["settled"].point)
+                for r in res]
+        best = max(cuts, key=lambda c: c[1])
+        met = best[1] >= 0.5 and best[2] == 1.0
+        out.append((t2, "met" if met else "not met",
+                    f"{best[0]}: IQM IAE {100 * best[1]:.1f} % below tuned's {t_iae:.3g}, "
+                    f"{100 * best[2]:.1f} % settled"))
+    t3 = "Robust-v0: best learned IQM normalised score above every analytic controller's"
+    learned_r = [r for r in rows if r.task == robust and r.learned]
+    analytic_r = [r for r in rows if r.task == robust and not r.learned]
+    if not learned_r or not analytic_r:
+        out.append((t3, "not yet measured", "no learned run on Robust-v0"))
+    else:
+        best = max(learned_r, key=lambda r: st[(robust, r.agent)]["score"].point)
+        top = max(analytic_r, key=lambda r: st[(robust, r.agent)]["score"].point)
+        b, a = st[(robust, best.agent)]["score"], st[(robust, top.agent)]["score"]
+        out.append((t3, "met" if b.point > a.point else "not met",
+                    f"{best.agent} {b.format('.1f')} against the best analytic ({top.agent}) "
+                    f"{a.format('.1f')}"))
+    return out
+
+
+def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:
+    from agents.experiments import stats
+    from agents.experiments.plots import plot_learning_curves, plot_performance_profiles
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for task in RL_TASKS:
+        trs = _order([r for r in rows if r.task == task])
+        if not trs:
+            continue
+        scores = {r.agent: r.matrix("normalized_score") for r in trs}
+        prof, cis = stats.performance_profiles(scores, PROFILE_TAUS, reps=min(reps, 500))
+        f = fig_dir / f"profile_{_short(task)}.png"
+        plot_performance_profiles(prof, cis, PROFILE_TAUS, f, f"{_short(task)}: normalised score profile")
+        files.append(f)
+        curves = {}
+        for r in trs:
+            cs = [c for c in map(_curve, r.runs) if c is not None]
+            if not cs:
+                continue
+            n = max(len(c[0]) for c in cs)
+            t = next(c[0] for c in cs if len(c[0]) == n)
+            # a run stopped by its plateau keeps its last evaluation (flat) to the longest run's end
+            m = np.stack([np.pad(c[1], (0, n - len(c[1])), mode="edge") for c in cs])
+            point, band = stats.learning_curve(m, reps=min(reps, 500))
+            curves[f"{r.agent} ({len(cs)} runs)"] = (t, point, band)
+        if curves:
+            f = fig_dir / f"learning_curves_{_short(task)}.png"
+            plot_learning_curves(curves, f, f"{_short(task)}: EvalCallback normalised score, IQM over runs")
+            files.append(f)
+    return [_rel(f) for f in files]
+
+
+def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
+    lines = []
+    for task in RL_TASKS:
+        cands = [(float(np.mean(e["episodes"]["normalized_score"])), run, e)
+                 for r in rows if r.task == task and r.learned for run, e in zip(r.runs, r.evals)]
+        if not cands:
+            lines.append(f"* {_short(task)}: no learned run yet")
+            continue
+        score, run, _ = max(cands, key=lambda c: c[0])
+        dest = best_root / _short(task)
+        if dest.exists():
+            shutil.rmtree(dest)
+        dest.mkdir(parents=True)
+        for name in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml", "summary.json",
+                     "evaluations.npz"):
+            if (run.run_dir / name).exists():
+                shutil.copy2(run.run_dir / name, dest / name)
+        for sub in ("evaluation", "montecarlo"):
+            shutil.copytree(run.run_dir / sub, dest / sub)
+        lines.append(f"* {_short(task)}: `{_rel(dest)}` = `{_rel(run.run_dir)}` ({run.agent}, seed "
+                     f"{run.seed}, {run.timesteps} env steps of a {run.budget} budget), mean "
+                     f"normalised score {score:.1f} over the 20 evaluation episodes")
+    return lines
+
+
+def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path | None = None,
+           best: str | Path | None = None, compute: bool = True, reps: int = 2000) -> str:
+    """Write the leaderboard, figures and RL_RESULTS.md section; returns the section text."""
+    out = Path(out)
+    analytic = Path(analytic) if analytic is not None else PROJECT_ROOT / "results" / "rl" / "analytic"
+    runs = analytic_runs(analytic) + find_runs(results)
+    rows = _rows(runs, compute)
+    st = _stats(rows, reps)
+    cmd = ("predef report " + " ".join(f"--results {_rel(Path(r))}" for r in results)
+           + f" --out {_rel(out)}" + (f" --best {_rel(Path(best))}" if best else ""))
+    body = [f"Generated by `{cmd}` from the committed results (analytic rows: "
+            f"`{_rel(analytic)}`; each policy's `evaluation/` = `predef evaluate` {EPISODES} "
+            f"episodes, seed {SEED}, and `montecarlo/` = `predef montecarlo --n {MC_STARTS} --seed "
+            f"{SEED}`). IQM and 95 % stratified-bootstrap intervals (rliable, {reps} resamples; runs "
+            "resampled within each start state and the start states resampled); the settled "
+            "fraction is the IQM over runs of each run's fraction; P(score > tuned) is rliable's "
+            "probability of improvement over the tuned analytic controller on the same episodes.", ""]
+    for task in RL_TASKS:
+        if any(r.task == task for r in rows):
+            body += _table(rows, st, task)
+    lb = ["# Leaderboard: every policy on every RL task", ""] + body
+    figs = _figures(rows, out / "figures" / "rl", reps)
+    lb += ["Figures: " + ", ".join(f"`{f}`" for f in figs), ""]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "LEADERBOARD.md").write_text("\n".join(lb) + "\n")
+    section = ["## Verdict tables (issue 12)", ""] + body
+    section += ["### Targets (issue 12, item 5)", "", "| target | verdict | measurement |", "|---|---|---|"]
+    section += [f"| {t} | **{v}** | {m} |" for t, v, m in targets(rows, st)]
+    section += ["", "Figures: " + ", ".join(f"`{f}`" for f in figs), ""]
+    if best is not None:
+        section += ["### Best learned policy of each task", ""] + _copy_best(rows, st, Path(best)) + [""]
+    text = "\n".join(section)
+    doc = out / "RL_RESULTS.md"
+    old = doc.read_text() if doc.exists() else ""
+    block = f"{MARK_BEGIN}\n{text}\n{MARK_END}"
+    if MARK_BEGIN in old and MARK_END in old:
+        head, rest = old.split(MARK_BEGIN, 1)
+        new = head + block + rest.split(MARK_END, 1)[1]
+    else:
+        new = old.rstrip("\n") + "\n\n" + block + "\n"
+    doc.write_text(new)
+    return text
+
+
+def _add_report(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--results", action="append", required=True,
+                   help="a sweep folder (its results.csv) or a folder of train run dirs (repeatable)")
+    p.add_argument("--out", required=True, help="docs folder (LEADERBOARD.md, RL_RESULTS.md, figures/rl/)")
+    p.add_argument("--analytic", default=None, help="analytic rows' folder (default results/rl/analytic)")
+    p.add_argument("--best", default=None, help="copy each task's best learned run to BEST/<task>/")
+    p.add_argument("--no-compute", action="store_true",
+                   help="refuse to compute a missing evaluation (check that all are committed)")
+    p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
+
+
+@command("report", "leaderboard and verdict tables (rliable IQM, intervals) from results")(_add_report)
+def _run_report(args: argparse.Namespace) -> int:
+    if args.reps < 10:
+        raise ConfigError(f"--reps must be >= 10, got {args.reps}")
+    report(args.results, args.out, args.analytic, args.best, not args.no_compute, args.reps)
+    print(f"wrote {Path(args.out) / 'LEADERBOARD.md'} and the report section of "
+          f"{Path(args.out) / 'RL_RESULTS.md'}")
+    return 0

@@ -1,0 +1,119 @@
+"""predef report on small synthetic inputs (no training, no simulation), and the committed
+analytic rows against a fresh evaluation."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from agents.experiments import report as rep
+from predef_env.config import ConfigError
+from predef_env.tasks import reference_returns
+
+V0, ROBUST = rep.RL_TASKS
+N_EP, N_MC = 6, 10
+
+
+def _anchor(task: str, score: float) -> float:
+    """The return whose normalised score is ``score``."""
+    ref = reference_returns()["tasks"][task]
+    lo, hi = ref["zero"]["mean_return"], ref["oracle"]["mean_return"]
+    return lo + score / 100.0 * (hi - lo)
+
+
+def _store(run_dir, task, scores, iae, settled, max_err):
+    ev = run_dir / "evaluation"
+    ev.mkdir(parents=True)
+    with (ev / "episodes.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, ["episode", "return", "iae", "max_abs_error_after_T", "settled_by_T",
+                                "duration"])
+        w.writeheader()
+        for i, (s, a) in enumerate(zip(scores, iae)):
+            w.writerow({"episode": i, "return": _anchor(task, s), "iae": a,
+                        "max_abs_error_after_T": 0.01, "settled_by_T": True, "duration": 40.0})
+    mc = run_dir / "montecarlo"
+    mc.mkdir()
+    ts = [1.0 if s else float("inf") for s in settled]
+    (mc / "summary.json").write_text(json.dumps({"settling_times": ts, "predefined_time": 20.0,
+                                                 "max_abs_error_after_T": max_err, "diverged": 0,
+                                                 "n": len(ts)}))
+
+
+@pytest.fixture
+def synthetic(tmp_path):
+    rng = np.random.default_rng(0)
+    for task in rep.RL_TASKS:
+        for k, name in enumerate(rep.ANALYTIC):  # scores 10, 30, ..., 90 (oracle best)
+            _store(tmp_path / "analytic" / task.split("/")[-1] / name, task,
+                   np.full(N_EP, 10.0 + 20 * k), np.full(N_EP, 1.0 - 0.1 * k), [True] * N_MC,
+                   [0.02] * N_MC)
+    for seed in range(3):  # a learned agent above every analytic row on RL-v0
+        run = tmp_path / "learned" / f"ppo_s{seed}"
+        _store(run, V0, 95 + rng.uniform(0, 2, N_EP), rng.uniform(0.1, 0.2, N_EP), [True] * N_MC,
+               [0.005] * N_MC)
+        (run / "model.zip").write_bytes(b"not a model")
+        (run / "resolved_config.yaml").write_text(yaml.safe_dump(
+            {"algo": "ppo", "residual_agent": False, "seed": seed, "timesteps": 1000,
+             "run_config_resolved": {"env_id": V0}}))
+        (run / "summary.json").write_text(json.dumps({"timesteps": 800, "stopped_by": "plateau"}))
+        np.savez(run / "evaluations.npz", timesteps=np.array([400, 800]),
+                 results=np.array([[_anchor(V0, 50.0)] * 2, [_anchor(V0, 90.0 + seed)] * 2]))
+    return tmp_path
+
+
+def test_report_tables_targets_figures_and_best(synthetic):
+    docs = synthetic / "docs"
+    docs.mkdir()
+    (docs / "RL_RESULTS.md").write_text(f"# head\n\n{rep.MARK_BEGIN}\nold\n{rep.MARK_END}\n\ntail\n")
+    text = rep.report([synthetic / "learned"], docs, synthetic / "analytic", synthetic / "best",
+                      compute=False, reps=50)
+    board = (docs / "LEADERBOARD.md").read_text()
+    for name in (*rep.ANALYTIC, "ppo"):
+        assert f"| {name} |" in board
+    oracle_line = next(line for line in board.splitlines() if line.startswith("| oracle |"))
+    assert "| 90.0 [90.0, 90.0] |" in oracle_line  # constant scores: a point interval
+    ppo_line = next(line for line in board.splitlines() if line.startswith("| ppo |"))
+    assert "| 3 | 800 (1000; plateau) |" in ppo_line and "1.00 [1.00, 1.00]" in ppo_line  # P(> tuned)
+    assert "| **met** |" in text and "not yet measured" in text  # target 1 met; 2, 3 unmeasured
+    doc = (docs / "RL_RESULTS.md").read_text()
+    assert doc.startswith("# head") and doc.rstrip().endswith("tail") and "old" not in doc
+    assert (docs / "figures" / "rl" / "profile_QuantizedElectromechRL-v0.png").exists()
+    assert (docs / "figures" / "rl" / "learning_curves_QuantizedElectromechRL-v0.png").exists()
+    best = synthetic / "best" / "QuantizedElectromechRL-v0"
+    assert (best / "model.zip").exists() and (best / "evaluation" / "episodes.csv").exists()
+    # a second report replaces its section (idempotent) and the best folder
+    rep.report([synthetic / "learned"], docs, synthetic / "analytic", synthetic / "best",
+               compute=False, reps=50)
+    assert (docs / "RL_RESULTS.md").read_text() == doc
+
+
+def test_missing_evaluation_with_no_compute_is_named(synthetic):
+    (synthetic / "learned" / "ppo_s0" / "montecarlo" / "summary.json").unlink()
+    with pytest.raises(ConfigError, match="montecarlo"):
+        rep.report([synthetic / "learned"], synthetic / "docs", synthetic / "analytic", compute=False,
+                   reps=20)
+    with pytest.raises(ConfigError, match="no such folder"):
+        rep.find_runs([synthetic / "nope"])
+
+
+COMMITTED = rep.PROJECT_ROOT / "results" / "rl" / "analytic"
+
+
+@pytest.mark.skipif(not COMMITTED.exists(), reason="analytic rows not committed yet")
+@pytest.mark.parametrize("name", rep.ANALYTIC)
+@pytest.mark.parametrize("task", rep.RL_TASKS)
+def test_committed_analytic_rows_reproduce(task, name, tmp_path):
+    """The first 2 of the 20 stored episodes of each analytic row, evaluated afresh through
+    the task adapter (episode seeds are prefix-stable), give the stored numbers."""
+    from agents.experiments.evaluate import evaluate
+
+    run = next(r for r in rep.analytic_runs(COMMITTED, [task]) if r.agent == name)
+    stored = rep.load_evaluation(run, compute=False)["episodes"]
+    evaluate(run.policy_spec, run.run_config, episodes=2, seed=rep.SEED, out=tmp_path / "ev")
+    fresh = rep._read_episodes(tmp_path / "ev" / "episodes.csv")
+    for key in ("return", "iae", "duration"):
+        np.testing.assert_allclose(fresh[key], stored[key][:2], rtol=1e-9, err_msg=key)
