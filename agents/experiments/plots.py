@@ -339,3 +339,42 @@ def plot_tj_sweep(rows: Sequence[Mapping[str, Any]], file: Path, title: str, hol
     file.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(file, dpi=DPI)
     plt.close(fig)
+
+
+def plot_performance_profiles(profiles: Mapping[str, np.ndarray], cis: Mapping[str, np.ndarray],
+                              taus: np.ndarray, file: Path, title: str) -> None:
+    """``predef report``: fraction of (run, episode) scores above tau, with 95 % bands."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, prof in profiles.items():
+        (line,) = ax.plot(taus, prof, label=name, lw=1.5)
+        ax.fill_between(taus, cis[name][0], cis[name][1], color=line.get_color(), alpha=0.15)
+    ax.set_xlabel("normalised score tau (0: zero voltage, 100: oracle)")
+    ax.set_ylabel("fraction of episodes with score > tau")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left", **LEGEND)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(file, dpi=DPI)
+    plt.close(fig)
+
+
+def plot_learning_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+                         file: Path, title: str) -> None:
+    """``predef report``: IQM over runs of the evaluation score against env steps, 95 % band."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, (t, point, band) in curves.items():
+        (line,) = ax.plot(t, point, label=name, lw=1.5)
+        ax.fill_between(t, band[0], band[1], color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("normalised score (EvalCallback episodes)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", **LEGEND)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(file, dpi=DPI)
+    plt.close(fig)
