@@ -20,7 +20,7 @@ from typing import Any
 from agents.control.kinds import build_controller
 from agents.control.task_adapter import adapt_to_env
 from predef_env import QuantizedElectromechEnv
-from agents.paths import resolve_config
+from agents.paths import portable_path, resolve_config
 from predef_env.config import ConfigError, check_positive, from_dict, load_yaml
 from predef_env.env import check_horizon
 
@@ -134,7 +134,8 @@ def _match_env(data: dict[str, Any], env: QuantizedElectromechEnv) -> dict[str, 
 
 
 def resolve_run_config(run_cfg: RunConfig | str | Path) -> tuple[RunConfig, str | None]:
-    """A RunConfig and the path it came from (None when given as an object)."""
+    """A RunConfig and the path it came from, as saved files record it (``configs/...``, or
+    relative to the project: :func:`agents.paths.portable_path`; None for an object)."""
     if isinstance(run_cfg, RunConfig):
         return run_cfg, None
-    return load_run_config(run_cfg), str(run_cfg)
+    return load_run_config(run_cfg), portable_path(run_cfg)

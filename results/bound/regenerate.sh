@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Theorem 1's bounds of every run config, with the run's own measurement from its x0
-# (docs/REPRODUCTION.md section 6). A few seconds. Usage: bash results/bound/regenerate.sh
+# (docs/REPRODUCTION.md section 5). A few seconds. Usage: bash results/bound/regenerate.sh
 set -euo pipefail
 export OMP_NUM_THREADS=1
 for name in paper dawson1994 tuned; do

@@ -1,6 +1,6 @@
 algo: td3
 description: TD3, from scratch (u = u_limit a) or residual (u = u_base + scale a)
-run_config: /work/main/configs/dawson1994.yaml
+run_config: configs/dawson1994.yaml
 n_timesteps: 15000
 n_envs: 1
 env_overrides:
@@ -29,8 +29,8 @@ residual:
     learning_starts: 100
     target_policy_noise: 0.05
     target_noise_clip: 0.1
-config_path: /work/main/configs/train/td3.yaml
-controller: /work/main/configs/controller/tuned.yaml
+config_path: configs/train/td3.yaml
+controller: configs/controller/tuned.yaml
 residual_agent: true
 seed: 2
 timesteps: 8000

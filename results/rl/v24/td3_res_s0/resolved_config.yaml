@@ -1,6 +1,6 @@
 algo: td3
 description: TD3, from scratch (u = u_limit a) or residual (u = u_base + scale a)
-run_config: /work/main/configs/train/dawson1994_v24.yaml
+run_config: configs/train/dawson1994_v24.yaml
 n_timesteps: 15000
 n_envs: 1
 env_overrides:
@@ -29,7 +29,7 @@ residual:
     learning_starts: 100
     target_policy_noise: 0.05
     target_noise_clip: 0.1
-config_path: /work/main/configs/train/td3.yaml
+config_path: configs/train/td3.yaml
 residual_agent: true
 seed: 0
 timesteps: 8000

@@ -1,6 +1,6 @@
 algo: ppo
 description: PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a)
-run_config: /work/main/configs/dawson1994.yaml
+run_config: configs/dawson1994.yaml
 n_timesteps: 60000
 n_envs: 4
 env_overrides:
@@ -27,7 +27,7 @@ residual:
   log_std_init: -1.6
   warmup_steps: 4096
   hyperparams: {}
-config_path: /work/main/configs/train/ppo.yaml
+config_path: configs/train/ppo.yaml
 residual_agent: false
 seed: 2
 timesteps: 100000

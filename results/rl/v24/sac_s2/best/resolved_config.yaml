@@ -1,6 +1,6 @@
 algo: sac
 description: SAC, from scratch (u = u_limit a) or residual (u = u_base + scale a)
-run_config: /work/main/configs/train/dawson1994_v24.yaml
+run_config: configs/train/dawson1994_v24.yaml
 n_timesteps: 15000
 n_envs: 1
 env_overrides:
@@ -29,7 +29,7 @@ residual:
     learning_starts: 100
     ent_coef: auto_0.01
     target_entropy: -3.0
-config_path: /work/main/configs/train/sac.yaml
+config_path: configs/train/sac.yaml
 residual_agent: false
 seed: 2
 timesteps: 8000
