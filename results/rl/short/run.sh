@@ -1,7 +1,0 @@
-#!/bin/bash
-# Short learned runs of this session (issue 12 item 6 fallback while the verdict grid runs):
-#   nohup nice -n 10 bash results/rl/short/run.sh > results/rl/short/run.log 2>&1 &
-. .venv/bin/activate
-export OMP_NUM_THREADS=1
-predef train --algo ppo --run-config configs/tasks/QuantizedElectromechRL-Robust-v0.yaml --timesteps 100000 \
-  --seed 0 --out results/rl/short/RL-Robust-v0/ppo_s0 --set eval.n_episodes=5 --no-progress-bar
