@@ -108,8 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="predef",
         description="Predefined-time tracking control of a quantized electromechanical system.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser)
+    parser.commands = {}  # name -> its parser (main reports leftovers through it)
     for name, (add_args, run, help_text) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        p = parser.commands[name] = sub.add_parser(name, help=help_text, description=help_text)
         add_args(p)
         _checked_types(p)
         p.set_defaults(_run=run)
@@ -145,7 +146,9 @@ def main(argv: list[str] | None = None) -> int:
     argparse exits with 2 itself on a bad value (SystemExit); called in-process, catch it.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # named by the subcommand, not by the top-level parser
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     from agents.outputs import check_run_dir
     from predef_env.config import ConfigError
 
@@ -168,5 +171,7 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m agents.cli: the subcommands register in agents.cli
+    from agents.cli import main as _main
+
+    sys.exit(_main())
