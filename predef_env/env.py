@@ -79,6 +79,7 @@ from predef_env.config import (
     _as_float,
     check_bool,
     check_choice,
+    check_int,
     check_nonnegative,
     check_positive,
     from_dict,
@@ -158,8 +159,8 @@ class EnvConfig:
             raise ConfigError(f"t_final must be >= dt, got t_final={self.t_final}, dt={self.dt}")
         self.normalize_obs = check_bool("normalize_obs", self.normalize_obs)
         check_choice("integrator", self.integrator, ("etdrk4", "rk4"))
-        if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
-            raise ConfigError(f"substeps must be None or an integer >= 1, got {self.substeps!r}")
+        if self.substeps is not None:
+            self.substeps = check_int("substeps", self.substeps, 1)
         if self.u_max is not None:
             self.u_max = check_positive("u_max", self.u_max)
         if self.v0_max is not None:
@@ -265,8 +266,10 @@ def episode_constants(params, v0_max: float | None, u_max: float, supply_fractio
 
 
 def _per_state(name: str, value: Any, m: int, check=check_nonnegative) -> list[float]:
-    if isinstance(value, (int, float)):
+    if isinstance(value, (int, float, np.number)) and not isinstance(value, (bool, np.bool_)):
         value = [value] * m
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise ConfigError(f"{name} must be a number or {m} numbers (one per state), got {value!r}")
     value = list(value)
     if len(value) != m:
         raise ConfigError(f"{name} must have {m} entries (one per state), got {len(value)}")
@@ -375,6 +378,8 @@ class QuantizedElectromechEnv(gym.Env):
                  + ["e", "t_over_T", "q"])
         self.obs_index = {name: i for i, name in enumerate(names)}
         x_scale = cfg.obs_scale_x if cfg.obs_scale_x is not None else [math.pi, 10.0, 100.0][:m]
+        if not isinstance(x_scale, (Sequence, np.ndarray)) or isinstance(x_scale, str):
+            raise ConfigError(f"obs_scale_x must be a list of {m} positive numbers, got {x_scale!r}")
         if len(x_scale) < m:
             x_scale = list(x_scale) + [100.0] * (m - len(x_scale))
         x_scale = _per_state("obs_scale_x", x_scale, m, check_positive)
@@ -435,7 +440,10 @@ class QuantizedElectromechEnv(gym.Env):
 
     def check_x0(self, x0: Any, name: str) -> list[float]:
         """x(0) as m floats; ConfigError (naming ``name``) unless finite and inside the bounds."""
-        x0 = np.asarray(x0, dtype=float).ravel()
+        try:
+            x0 = np.asarray(x0, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise ConfigError(f"{name} must be {self.order} numbers, got {x0!r}") from None
         if x0.shape != (self.order,):
             raise ConfigError(f"{name} must have {self.order} entries, got shape {x0.shape}")
         if not np.all(np.isfinite(x0)):
