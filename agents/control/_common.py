@@ -78,6 +78,16 @@ def env_u_max(env: Any) -> float:
     return float(getattr(base, "u_max", math.inf)) if base is not None else math.inf
 
 
+def env_current_limit(env: Any) -> float | None:
+    """The armature current limit (A) the environment monitors, None when it monitors none
+    (``constraint_mode: "off"``, the reproduction id) or without an environment."""
+    base = getattr(env, "unwrapped", env)
+    cfg = getattr(base, "config", None)
+    if cfg is None or getattr(cfg, "constraint_mode", "off") == "off":
+        return None
+    return float(cfg.constraints.current_limit)
+
+
 def batch_obs(observation: Any, m: int) -> tuple[np.ndarray, bool]:
     """Observation as (n, obs_dim) float64 and whether it came unbatched."""
     obs = np.asarray(observation, dtype=float)

@@ -24,6 +24,7 @@ from agents.control._common import (
     check_bool,
     check_rho,
     electromech_plant,
+    env_current_limit,
     env_u_max,
     float32_action,
 )
@@ -48,6 +49,12 @@ class OracleConfig:
     slope_feedforward : correct the held feed-forward for the slope of q_r over the period
         (estimated from the previous period; first order in dt).
     u_limit : saturation of u (rad/s^3).
+    current_limit : the drive's current limiting. ``"auto"`` (default): on when the
+        environment monitors the physical limits (``constraint_mode`` not "off": the RL ids),
+        at ``current_margin`` times its hard current limit; off on the reproduction id, so its
+        results do not move. ``"off"``: never. A number: that limit in A, always.
+    current_margin : I_lim as a fraction of the environment's hard current limit (``auto``),
+        below 1 so that the monitor's soft degree (from 90 % of the limit) stays low.
     dt : control period in s (set from the environment by the rollout).
     rho : accepted for interface uniformity (the rollout passes the env's); unused.
     """
@@ -59,6 +66,8 @@ class OracleConfig:
     slope_feedforward: bool = True
     quantizer_error_feedback: float = 0.0
     u_limit: float = 1e6
+    current_limit: Any = "auto"
+    current_margin: float = 0.7
     dt: float = 0.01
     rho: float | None = None
 
@@ -96,6 +105,14 @@ class OracleConfig:
             raise ConfigError("quantizer_error_feedback must lie in [0, 1], got "
                               f"{self.quantizer_error_feedback!r}")
         self.u_limit = check_positive("u_limit", self.u_limit)
+        if not (isinstance(self.current_limit, str) and self.current_limit in ("auto", "off")):
+            if isinstance(self.current_limit, str) or self.current_limit is None:
+                raise ConfigError("current_limit must be 'auto', 'off' or a current in A (> 0), "
+                                  f"got {self.current_limit!r}")
+            self.current_limit = check_positive("current_limit", self.current_limit)
+        self.current_margin = _as_float("current_margin", self.current_margin)
+        if not 0.0 < self.current_margin <= 1.0:
+            raise ConfigError(f"current_margin must lie in (0, 1], got {self.current_margin!r}")
         self.dt = check_positive("dt", self.dt)
         self.rho = check_rho(self.rho)
         if not (isinstance(self.plant, str) and self.plant == "env"):
@@ -154,6 +171,15 @@ class DiscreteFeedbackLinearization(ElectromechController):
     The quantizer itself is the environment's, the same for every controller. u is clamped
     to +-u_limit, itself capped at the environment's u_max (so the environment never
     clips and Q - u is the quantization error alone).
+
+    *Current limiting* (``current_limit``, on by default on the RL ids). The electrical time
+    constant L/R (5 ms on dawson1994) is below the period, so over a period with v held the
+    current I = M x3 relaxes towards (v - K_B x2)/R. A drive that keeps that below I_lim,
+    v in [K_B x2 - R I_lim, K_B x2 + R I_lim] (with the supply's +-v0_max, the u_max clamp),
+    keeps |I| <= I_lim up to the change of x2 over the period; in u = v/(M L) units
+    u in [c x2 - r I_lim/M, c x2 + r I_lim/M] with the model's c, r, M. The clamp acts on the
+    command after the feedback law (the error-feedback and anti-windup states see the applied
+    u), so tracking degrades gracefully where the reference asks for more torque than I_lim.
     """
 
     kind = "oracle"
@@ -171,6 +197,13 @@ class DiscreteFeedbackLinearization(ElectromechController):
         # Never above the env's action bound: the env then never clips, and Q(u) - u in the
         # quantizer error feedback is the quantization error alone (bounded by Lemma 7).
         self.u_limit = min(cfg.u_limit, env_u_max(env))
+        if cfg.current_limit == "auto":
+            limit = env_current_limit(env)
+            self.i_limit = None if limit is None else cfg.current_margin * limit
+        else:
+            self.i_limit = None if cfg.current_limit == "off" else float(cfg.current_limit)
+        # x3 at I_lim (I = M x3), in the model's units
+        self.x3_limit = None if self.i_limit is None else self.i_limit / p.M
         A = np.array([[0.0, 1.0, 0.0], [0.0, -self.b, 1.0], [0.0, -self.c, -self.r]])
         self.A = A
         # One exponential gives Ad, Bd (held q), Gd (held w), Bd1 (q ramping as s).
@@ -254,8 +287,14 @@ class DiscreteFeedbackLinearization(ElectromechController):
                 raise ValueError("quantizer_error_feedback needs the held Q(u) at obs[9]")
             q_err = np.where(started, obs[:, 9] - st["u_prev"], 0.0)
             u = u - cfg.quantizer_error_feedback * q_err
-        sat = np.abs(u) > self.u_limit
-        u = np.clip(u, -self.u_limit, self.u_limit)
+        lo, hi = -self.u_limit, self.u_limit
+        if self.x3_limit is not None:  # current-limited drive (see the class docstring)
+            back_emf = self.c * x[:, 1]
+            lo = np.maximum(lo, back_emf - self.r * self.x3_limit)
+            hi = np.minimum(hi, back_emf + self.r * self.x3_limit)
+            hi = np.maximum(hi, lo)  # beyond the supply's reach (|c x2| > u_max + r x3_lim)
+        sat = (u < lo) | (u > hi)
+        u = np.clip(u, lo, hi)
         if cfg.integral:  # clamping anti-windup: no summation while u saturates
             st["sigma"][:] = np.where(sat, st["sigma"], st["sigma"] + self.dt * err[:, 0])
         st["q_prev"][:] = qr

@@ -19,4 +19,9 @@ slope_feedforward: true     # correct the held feed-forward for the slope of q_r
 quantizer_error_feedback: 1.0 # g: subtract last period's quantization error Q(u_{k-1}) - u_{k-1} (obs[9]),
                             #   first-order noise shaping; 3x smaller error after T_j (dawson1994 3.8e-4 -> 1.2e-4)
 u_limit: 1.0e6              # rad/s^3 (also capped at the environment's u_max)
+current_limit: auto         # current-limited drive: on where the env monitors limits (RL ids), off on the
+                            #   reproduction id; u clamped to c x2 +- r I_lim/M (v to K_B x2 +- R I_lim), "off" or A
+current_margin: 0.7         # I_lim = 0.7 x the env's hard current limit (4.8 A -> 3.36 A): the model's R, K_B may be
+                            #   30 % off on the Robust id. Reference episodes (seed 0, 20) ended by a limit:
+                            #   RL-v0 17 (no limiting) -> 0 (0.85, 0.7); Robust 12 -> 6 (0.85) -> 1 (0.7)
 dt: 0.01                    # replaced by the environment's control period (agents.experiments.rollout)
