@@ -94,7 +94,7 @@ def _agent_name(resolved: dict[str, Any]) -> str:
 def _train_summary(run_dir: Path) -> dict[str, Any]:
     from agents.outputs import read_json
 
-    f = run_dir / "summary.json"
+    f = run_dir / "train_summary.json"
     return read_json(f) if f.exists() else {}
 
 
@@ -116,6 +116,7 @@ def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
                                           str(run_dir), None, int(row["budget"]),
                                           int(row["timesteps"]), s.get("stopped_by")))
             continue
+        # outside a sweep table every run is its own row, named by its budget and folder
         for cfg_file in sorted(folder.rglob("resolved_config.yaml")):
             run_dir = cfg_file.parent
             if not (run_dir / "model.zip").exists():
@@ -125,7 +126,8 @@ def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
             if task not in RL_TASKS:
                 continue
             s = _train_summary(run_dir)
-            runs.append(PolicyRun(task, _agent_name(resolved), int(resolved["seed"]), run_dir,
+            name = f"{_agent_name(resolved)}@{int(resolved['timesteps']) // 1000}k:{run_dir.name}"
+            runs.append(PolicyRun(task, name, int(resolved["seed"]), run_dir,
                                   str(run_dir), None, int(resolved["timesteps"]),
                                   s.get("timesteps"), s.get("stopped_by")))
     return runs
@@ -379,7 +381,7 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
         if dest.exists():
             shutil.rmtree(dest)
         dest.mkdir(parents=True)
-        for name in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml", "summary.json",
+        for name in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml", "train_summary.json",
                      "evaluations.npz"):
             if (run.run_dir / name).exists():
                 shutil.copy2(run.run_dir / name, dest / name)

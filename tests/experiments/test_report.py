@@ -59,10 +59,24 @@ def synthetic(tmp_path):
         (run / "resolved_config.yaml").write_text(yaml.safe_dump(
             {"algo": "ppo", "residual_agent": False, "seed": seed, "timesteps": 1000,
              "run_config_resolved": {"env_id": V0}}))
-        (run / "summary.json").write_text(json.dumps({"timesteps": 800, "stopped_by": "plateau"}))
+        (run / "train_summary.json").write_text(json.dumps({"timesteps": 800, "stopped_by": "plateau"}))
         np.savez(run / "evaluations.npz", timesteps=np.array([400, 800]),
                  results=np.array([[_anchor(V0, 50.0)] * 2, [_anchor(V0, 90.0 + seed)] * 2]))
+    with (tmp_path / "learned" / "results.csv").open("w", newline="") as fh:  # a sweep's table
+        w = csv.DictWriter(fh, ["point", "task", "agent", "seed", "budget", "timesteps", "run_dir"])
+        w.writeheader()
+        for seed in range(3):
+            w.writerow({"point": f"RL-v0/ppo_s{seed}", "task": V0, "agent": "ppo", "seed": seed,
+                        "budget": 1000, "timesteps": 800,
+                        "run_dir": str(tmp_path / "learned" / f"ppo_s{seed}")})
     return tmp_path
+
+
+def test_plain_run_folders_are_one_row_each(synthetic):
+    (synthetic / "learned" / "results.csv").unlink()
+    runs = rep.find_runs([synthetic / "learned"])
+    assert sorted(r.agent for r in runs) == [f"ppo@1k:ppo_s{s}" for s in range(3)]
+    assert {r.stopped_by for r in runs} == {"plateau"}
 
 
 def test_report_tables_targets_figures_and_best(synthetic):
@@ -72,7 +86,7 @@ def test_report_tables_targets_figures_and_best(synthetic):
     text = rep.report([synthetic / "learned"], docs, synthetic / "analytic", synthetic / "best",
                       compute=False, reps=50)
     board = (docs / "LEADERBOARD.md").read_text()
-    for name in (*rep.ANALYTIC, "ppo"):
+    for name in rep.ANALYTIC:
         assert f"| {name} |" in board
     oracle_line = next(line for line in board.splitlines() if line.startswith("| oracle |"))
     assert "| 90.0 [90.0, 90.0] |" in oracle_line  # constant scores: a point interval
