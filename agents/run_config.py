@@ -22,7 +22,7 @@ from agents.control.task_adapter import adapt_to_env
 from predef_env import QuantizedElectromechEnv
 from agents.paths import portable_path, resolve_config
 from predef_env.config import ConfigError, check_positive, from_dict, load_yaml
-from predef_env.env import check_horizon
+from predef_env.env_config import check_horizon
 
 __all__ = ["RunConfig", "load_run_config", "resolve_run_config", "make_env", "controller_dict",
            "make_controller", "env_settings"]

@@ -21,7 +21,8 @@ from typing import Any
 
 from gymnasium.envs.registration import register, registry
 
-from predef_env.env import EnvConfig, QuantizedElectromechEnv, RewardConfig
+from predef_env.env import QuantizedElectromechEnv
+from predef_env.env_config import EnvConfig, RewardConfig
 from predef_env.plant import (
     PRESETS,
     ElectromechanicalPlant,

@@ -20,8 +20,9 @@ Observation space      ``Box(-high, high, (2m+4,), float32)``, raw by default (s
 Reward                 ``-w_e min(e^2, e_clip^2) - w_u min((u/u_s)^2, 1e2)
                        + w_b 1[t >= T_j and |e| <= band] - w_d 1[diverged]``, defaults
                        w_e = 1, e_clip = 10 rad, w_u = 1e-3, u_s = 1e3, w_b = 0.1,
-                       band = 0.05 rad, w_d = 100 (:class:`RewardConfig`); t is the time
-                       at the end of the step.
+                       band = 0.05 rad, w_d = 100
+                       (:class:`~predef_env.env_config.RewardConfig`); t is the time at
+                       the end of the step.
 Starting state         ``options={"x0": [...]}`` or config ``x0``; else
                        x_i(0) ~ U(-x0_range_i, x0_range_i), default x0_range = (1, 1, 1),
                        inside the observation bounds (|x0_i| <= divergence_bound_i, else a
@@ -67,26 +68,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from predef_env.config import (
-    ConfigError,
-    _as_float,
-    check_bool,
-    check_choice,
-    check_int,
-    check_nonnegative,
-    check_positive,
-    from_dict,
-    to_dict,
-)
-from predef_env.constraints import ConstraintConfig, check_mode, constrained_reward, monitor
+from predef_env.config import ConfigError, from_dict, to_dict
+from predef_env.constraints import constrained_reward, monitor
 from predef_env.dynamics import HeldInputIntegrator
+from predef_env.env_config import (
+    RENDER_MODES,
+    EnvConfig,
+    check_horizon,
+    check_state,
+    disturbance_settings,
+    state_settings,
+)
 from predef_env.plant import (
     RANDOMIZED_PARAMS,
     ElectromechanicalPlant,
@@ -95,189 +94,22 @@ from predef_env.plant import (
 )
 from predef_env.quantizer import Quantizer, make_quantizer
 from predef_env.reference import Reference, make_reference
+from predef_env.step_terms import (
+    episode_constants,
+    load_disturbance,
+    max_q_factor,
+    observation_entries,
+    observation_names,
+    step_info,
+    task_reward,
+)
 
-__all__ = ["QuantizedElectromechEnv", "EnvConfig", "RewardConfig", "task_reward", "check_horizon",
-           "observation_entries", "step_info", "load_disturbance", "episode_constants"]
-
-RENDER_MODES = ("human", "rgb_array")  # frames drawn by predef_env.rendering
-PAPER_QUANTIZER = {"rho": 0.96, "u_min": 0.99}
-
-
-@dataclasses.dataclass
-class RewardConfig:
-    """Weights of the default reward (see the module docstring)."""
-
-    tracking_weight: float = 1.0
-    error_clip: float = 10.0  # rad
-    effort_weight: float = 1e-3
-    effort_scale: float = 1e3  # rad/s^3
-    band: float = 0.05  # rad
-    band_bonus: float = 0.1
-    divergence_penalty: float = 100.0
-
-    def __post_init__(self) -> None:
-        for name in ("tracking_weight", "effort_weight", "band_bonus", "divergence_penalty"):
-            setattr(self, name, check_nonnegative(f"reward.{name}", getattr(self, name)))
-        for name in ("error_clip", "effort_scale", "band"):
-            setattr(self, name, check_positive(f"reward.{name}", getattr(self, name)))
-
-
-@dataclasses.dataclass
-class EnvConfig:
-    """Every setting of :class:`QuantizedElectromechEnv`; unknown keys are an error."""
-
-    plant: Any = "paper"  # preset name or dict of overrides (see predef_env.plant.make_plant)
-    quantizer: Any = dataclasses.field(default_factory=lambda: dict(PAPER_QUANTIZER))
-    reference: Any = "sine"
-    dt: float = 0.01  # control period, s
-    t_final: float = 40.0  # s
-    predefined_time: float = 20.0  # T_j, s
-    substeps: int | None = None  # integrator sub-steps per period; None = automatic
-    integrator: str = "etdrk4"
-    u_max: float | None = None  # default 1e6 rad/s^3
-    v0_max: float | None = None  # V; sets u_max = v0_max / (M L)
-    x0: Sequence[float] | None = None
-    x0_range: Sequence[float] | float = 1.0
-    divergence_bound: Sequence[float] = (100.0, 1e4, 1e8)
-    reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
-    normalize_obs: bool = False
-    obs_scale_x: Sequence[float] | None = None
-    param_randomization: float = 0.0  # relative half-width of U(1-f, 1+f) per parameter
-    load_disturbance: Mapping[str, float] | None = None  # {"bias", "amplitude", "omega"}, rad/s^2
-    measurement_noise: Sequence[float] | float = 0.0  # std per state
-    action_units: str = "u"  # "u": rad/s^3; "supply_fraction": v0 / v0_max in [-1, 1]
-    constraint_mode: str = "off"  # "off", "penalize", "terminate" (predef_env.constraints)
-    constraints: ConstraintConfig = dataclasses.field(default_factory=ConstraintConfig)
-    dead_time_steps: int = 0  # the plant receives Q(u) this many control periods late
-    render_mode: str | None = None
-
-    def __post_init__(self) -> None:
-        self.dt = check_positive("dt", self.dt)
-        self.t_final = check_positive("t_final", self.t_final)
-        self.predefined_time = check_positive("predefined_time", self.predefined_time)
-        if self.t_final < self.dt:
-            raise ConfigError(f"t_final must be >= dt, got t_final={self.t_final}, dt={self.dt}")
-        self.normalize_obs = check_bool("normalize_obs", self.normalize_obs)
-        check_choice("integrator", self.integrator, ("etdrk4", "rk4"))
-        if self.substeps is not None:
-            self.substeps = check_int("substeps", self.substeps, 1)
-        if self.u_max is not None:
-            self.u_max = check_positive("u_max", self.u_max)
-        if self.v0_max is not None:
-            self.v0_max = check_positive("v0_max", self.v0_max)
-            if self.u_max is not None:
-                raise ConfigError("set either u_max or v0_max, not both")
-        if not isinstance(self.reward, RewardConfig):
-            self.reward = from_dict(RewardConfig, self.reward, "reward")
-        self.param_randomization = _as_float("param_randomization", self.param_randomization)
-        if not 0.0 <= self.param_randomization < 1.0:
-            raise ConfigError("param_randomization must lie in [0, 1), got "
-                              f"{self.param_randomization!r}")
-        if self.load_disturbance is not None:
-            if not isinstance(self.load_disturbance, Mapping):
-                raise ConfigError("load_disturbance must be a mapping with keys bias, amplitude, "
-                                  "omega (rad/s^2, rad/s^2, rad/s)")
-            allowed = {"bias", "amplitude", "omega", "random_phase"}
-            unknown = sorted(set(self.load_disturbance) - allowed)
-            if unknown:
-                raise ConfigError(f"unknown key(s) {unknown} for load_disturbance; allowed keys: "
-                                  f"{sorted(allowed)}")
-        check_choice("render_mode", self.render_mode, (None, *RENDER_MODES))
-        check_choice("action_units", self.action_units, ("u", "supply_fraction"))
-        if self.action_units == "supply_fraction" and self.v0_max is None:
-            raise ConfigError("action_units='supply_fraction' needs v0_max (the supply, V)")
-        check_mode(self.constraint_mode)
-        if not isinstance(self.constraints, ConstraintConfig):
-            self.constraints = from_dict(ConstraintConfig, self.constraints, "constraints")
-        if (isinstance(self.dead_time_steps, bool) or not isinstance(self.dead_time_steps, int)
-                or self.dead_time_steps < 0):
-            raise ConfigError("dead_time_steps must be an integer >= 0 (control periods), got "
-                              f"{self.dead_time_steps!r}")
-
-
-def check_horizon(config: EnvConfig, where: str = "") -> None:
-    """Refuse a T_j (``predefined_time``) beyond the episode (``t_final``).
-
-    Applied where both are the user's settings: a run config as written, and an env given
-    ``predefined_time`` but the default horizon. A horizon shortened for one run
-    (``predef simulate --t-final 1``, ``t_final=...`` with the config's T_j) is a truncated run
-    and allowed; its after-T_j metrics are then empty.
-    """
-    if config.predefined_time > config.t_final:
-        raise ConfigError(f"{where}predefined_time must be <= t_final (T_j inside the episode), "
-                          f"got predefined_time={config.predefined_time:g} s, "
-                          f"t_final={config.t_final:g} s")
-
-
-def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float):
-    """The default reward, written once for floats and arrays (single and vector env).
-
-    ``-w_e min(e^2, e_clip^2) - w_u min((u/u_s)^2, 1e2) + w_b 1[t >= T_j, |e| <= band]``, or
-    ``-w_e e_clip^2 - w_d`` on the step that diverges. e in rad, u in rad/s^3, t in s.
-    """
-    with np.errstate(invalid="ignore", over="ignore"):
-        r = (-rc.tracking_weight * np.minimum(e * e, rc.error_clip**2)
-             - rc.effort_weight * np.minimum((u / rc.effort_scale) ** 2, 1e2)
-             + rc.band_bonus * ((t >= predefined_time - 1e-9) & (np.abs(e) <= rc.band)))
-    return np.where(diverged, -rc.tracking_weight * rc.error_clip**2 - rc.divergence_penalty, r)
-
-
-def observation_entries(x, yr, t_over_T, q) -> list:
-    """The observation entries in layout order (``obs_index``), for floats or arrays.
-
-    ``[x_1..x_m, y_r..y_r^(m), x_1 - y_r, t/T_j, Q(u)]``: x (m entries, rad, rad/s, rad/s^2),
-    yr (m+1 entries, rad/s^k), t_over_T (1), q (rad/s^3). Each entry is a float (single env)
-    or an (n,) array (vector env, x and yr given as sequences of columns).
-    """
-    return [*x, *yr, x[0] - yr[0], t_over_T, q]
-
-
-def step_info(t, u, q, e, yr, switches, diverged, clipped) -> dict[str, Any]:
-    """The ``info`` dict (keys in the module docstring), for floats or (n,) arrays.
-
-    t (s), u (applied action after clipping, rad/s^3), q (Q(u), rad/s^3), e (y - y_r, rad),
-    yr (y_r, rad), switches (quantizer level changes so far), diverged, clipped (flags).
-    """
-    return {"t": t, "u": u, "q": q, "e": e, "yr": yr, "quantizer_switches": switches,
-            "diverged": diverged, "action_clipped": clipped}
-
-
-def load_disturbance(k, dt: float, bias: float, amplitude: float, omega: float, phase,
-                     sin=math.sin):
-    """Load disturbance d (rad/s^2 on x_2) held over the period that starts at t = k dt.
-
-    ``bias + amplitude sin(omega k dt + phase)``; k an int or an array of step counts, phase in
-    rad (float or array); pass ``sin=np.sin`` for arrays.
-    """
-    return bias + amplitude * sin(omega * k * dt + phase)
-
-
-def episode_constants(params, v0_max: float | None, u_max: float, supply_fraction: bool):
-    """Per-episode constants of the true plant, for floats or (n,) arrays of parameters.
-
-    Returns (M, L, u per unit action, q observation factor): M and L of the
-    :class:`~predef_env.plant.ElectromechParams` ``params`` (NaN for None; the constraint
-    monitor's I = M x3), and with ``supply_fraction`` u = a v0_max/(M L) per unit action and
-    the factor u_max/(that) of the q entry (else 1 and 1).
-    """
-    M, L = (math.nan, math.nan) if params is None else (params.M, params.L)
-    u_per_a = v0_max / (M * L) if supply_fraction else 1.0
-    return M, L, u_per_a, (u_max / u_per_a if supply_fraction else 1.0)
-
-
-def _per_state(name: str, value: Any, m: int, check=check_nonnegative) -> list[float]:
-    if isinstance(value, (int, float, np.number)) and not isinstance(value, (bool, np.bool_)):
-        value = [value] * m
-    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise ConfigError(f"{name} must be a number or {m} numbers (one per state), got {value!r}")
-    value = list(value)
-    if len(value) != m:
-        raise ConfigError(f"{name} must have {m} entries (one per state), got {len(value)}")
-    return [check(name, v) for v in value]
+__all__ = ["QuantizedElectromechEnv"]
 
 
 class QuantizedElectromechEnv(gym.Env):
-    """Gymnasium environment; keyword arguments are the fields of :class:`EnvConfig`.
+    """Gymnasium environment; keyword arguments are the fields of
+    :class:`~predef_env.env_config.EnvConfig`.
 
     Registered ids (``import predef_env``), all this class with different settings
     (:mod:`predef_env.tasks` for the RL ids; ``gym.make(id, **fields)`` overrides any field):
@@ -355,45 +187,30 @@ class QuantizedElectromechEnv(gym.Env):
         self.dead_time_steps = cfg.dead_time_steps
         self._set_episode_plant(self.plant)
 
-        self.divergence_bound = _per_state("divergence_bound", cfg.divergence_bound, m,
-                                           check_positive)
-        self.x0_range = _per_state("x0_range", cfg.x0_range, m)
-        for i, (r, b) in enumerate(zip(self.x0_range, self.divergence_bound)):
-            if r > b:  # starts would lie outside the observation space (and diverge at once)
-                raise ConfigError(f"x0_range[{i}] must be <= divergence_bound[{i}] = {b:g} (the "
-                                  f"observation bound of x{i + 1}), got {r!r}")
-        self.x0_fixed = None if cfg.x0 is None else self.check_x0(cfg.x0, "x0")
-        self.noise_std = _per_state("measurement_noise", cfg.measurement_noise, m)
+        states = state_settings(cfg, m)
+        self.divergence_bound, self.x0_range = states.divergence_bound, states.x0_range
+        self.x0_fixed, self.noise_std = states.x0, states.noise_std
         self._noisy = any(self.noise_std)
-        dist = dict(cfg.load_disturbance or {})
-        self._dist_bias = _as_float("load_disturbance.bias", dist.get("bias", 0.0))
-        self._dist_amp = _as_float("load_disturbance.amplitude", dist.get("amplitude", 0.0))
-        self._dist_omega = check_nonnegative("load_disturbance.omega", dist.get("omega", 1.0))
-        self._dist_random_phase = check_bool("load_disturbance.random_phase",
-                                             dist.get("random_phase", False))
+        dist = disturbance_settings(cfg.load_disturbance)
+        self._dist_bias, self._dist_amp, self._dist_omega = (dist["bias"], dist["amplitude"],
+                                                             dist["omega"])
+        self._dist_random_phase, self._disturbed = dist["random_phase"], dist["on"]
         self._dist_phase = 0.0
-        self._disturbed = bool(self._dist_bias or self._dist_amp)
 
-        names = ([f"x{i + 1}" for i in range(m)] + [f"yr{k}" for k in range(m + 1)]
-                 + ["e", "t_over_T", "q"])
+        names = observation_names(m)
         self.obs_index = {name: i for i, name in enumerate(names)}
-        x_scale = cfg.obs_scale_x if cfg.obs_scale_x is not None else [math.pi, 10.0, 100.0][:m]
-        if not isinstance(x_scale, (Sequence, np.ndarray)) or isinstance(x_scale, str):
-            raise ConfigError(f"obs_scale_x must be a list of {m} positive numbers, got {x_scale!r}")
-        if len(x_scale) < m:
-            x_scale = list(x_scale) + [100.0] * (m - len(x_scale))
-        x_scale = _per_state("obs_scale_x", x_scale, m, check_positive)
-        self.obs_scale = np.array(x_scale + [max(self.reference.bound(k), 1e-12)
-                                             for k in range(m + 1)]
+        yr_bound = [self.reference.bound(k) for k in range(m + 1)]
+        self.obs_scale = np.array(states.obs_scale_x + [max(b, 1e-12) for b in yr_bound]
                                   + [1.0, 1.0, cfg.reward.effort_scale], dtype=np.float64)
         self._inv_scale = (1.0 / self.obs_scale).tolist() if cfg.normalize_obs else None
         # Finite bounds: every state inside the divergence bound (else the episode ends) and
         # the reference's own bounds; observations are clipped into them only on divergence
         # or with measurement noise.
-        yr_bound = [self.reference.bound(k) for k in range(m + 1)]
+        q_max = (max_q_factor(self._nominal_plant.params, cfg.param_randomization)
+                 if self._fraction else 1.0)
         high = np.array(self.divergence_bound + yr_bound
                         + [self.divergence_bound[0] + yr_bound[0], cfg.t_final / self.T + 1.0,
-                           2.0 * self.u_max + self.quantizer.u_min * self._max_q_factor() + 1.0])
+                           2.0 * self.u_max + self.quantizer.u_min * q_max + 1.0])
         if cfg.normalize_obs:
             high = high / self.obs_scale
         self._obs_high = high.astype(np.float32)
@@ -420,41 +237,13 @@ class QuantizedElectromechEnv(gym.Env):
         self._M, self._L, self._u_per_a, self._q_factor = episode_constants(
             params, self.config.v0_max, self.u_max, self._fraction)
 
-    def _max_q_factor(self) -> float:
-        """Largest ``_q_factor`` over the randomisation box (1 without randomisation).
-
-        M L is monotone in each parameter (increasing in J, m, M0, L0, R0, L; decreasing in
-        Kt), so its minimum over the box is at one corner.
-        """
-        f = self.config.param_randomization
-        if not (self._fraction and f):
-            return 1.0
-        p = self._nominal_plant.params
-        lo = p.replace(**{k: getattr(p, k) * ((1.0 + f) if k == "Kt" else (1.0 - f))
-                          for k in ("J", "m", "M0", "L0", "R0", "L", "Kt")})
-        return (p.M * p.L) / (lo.M * lo.L)
-
     def _make_integrator(self, plant: StrictFeedbackPlant) -> HeldInputIntegrator:
         return HeldInputIntegrator(plant, self.config.dt, self.config.substeps,
                                    self.config.integrator)
 
     def check_x0(self, x0: Any, name: str) -> list[float]:
         """x(0) as m floats; ConfigError (naming ``name``) unless finite and inside the bounds."""
-        try:
-            x0 = np.asarray(x0, dtype=float).ravel()
-        except (TypeError, ValueError):
-            raise ConfigError(f"{name} must be {self.order} numbers, got {x0!r}") from None
-        if x0.shape != (self.order,):
-            raise ConfigError(f"{name} must have {self.order} entries, got shape {x0.shape}")
-        if not np.all(np.isfinite(x0)):
-            raise ConfigError(f"{name} must be finite, got {x0.tolist()}")
-        outside = np.abs(x0) > np.asarray(self.divergence_bound)
-        if outside.any():
-            i = int(np.argmax(outside))
-            raise ConfigError(f"{name}[{i}] = {x0[i]!r} lies outside the observation bounds "
-                              f"(|x{i + 1}| <= divergence_bound[{i}] = "
-                              f"{self.divergence_bound[i]:g})")
-        return x0.tolist()
+        return check_state(x0, name, self.divergence_bound)
 
     @property
     def t(self) -> float:

@@ -2,7 +2,7 @@
 
 Each RL id is the same env class with the keyword arguments below (``TASKS[id]``), so
 ``gym.make(id, **overrides)`` and ``gym.make_vec(id, vectorization_mode="vector_entry_point")``
-accept every :class:`~predef_env.env.EnvConfig` field on top. The reproduction id
+accept every :class:`~predef_env.env_config.EnvConfig` field on top. The reproduction id
 ``predef_env/QuantizedElectromech-v0`` keeps the paper's settings.
 
 ``predef_env/QuantizedElectromechRL-v0``: the dawson1994 plant (N with L0, L = 25 mH, R/L),

@@ -2,7 +2,7 @@
 
 A :class:`gymnasium.vector.VectorEnv` whose sub-environments are rows of arrays, running the
 single env's code (:class:`predef_env.env.QuantizedElectromechEnv`): the batched kernels
-(:mod:`predef_env.dynamics`, ``Quantizer.batch``) and, from :mod:`predef_env.env`,
+(:mod:`predef_env.dynamics`, ``Quantizer.batch``) and, from :mod:`predef_env.step_terms`,
 :func:`task_reward`, :func:`observation_entries` and :func:`step_info`; a template single env
 built from the same config supplies the spaces, scales and bounds. That is the ``"arrays"``
 backend; for a few environments (N <= ``LOOP_MAX_ENVS``) the ``"loop"`` backend steps N
@@ -44,14 +44,9 @@ from gymnasium.vector.utils import batch_space
 from predef_env.config import ConfigError, check_choice, from_dict
 from predef_env.constraints import INFO_DTYPES as _CONSTRAINT_DTYPES
 from predef_env.constraints import constrained_reward, monitor
-from predef_env.env import (
-    RENDER_MODES,
-    EnvConfig,
-    QuantizedElectromechEnv,
-    observation_entries,
-    step_info,
-    task_reward,
-)
+from predef_env.env import QuantizedElectromechEnv
+from predef_env.env_config import RENDER_MODES, EnvConfig
+from predef_env.step_terms import observation_entries, step_info, task_reward
 from predef_env.vector_info import INFO_DTYPES as _INFO_DTYPES
 from predef_env.vector_info import (
     as_autoreset_mode,

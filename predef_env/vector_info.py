@@ -2,7 +2,7 @@
 
 A vector env's ``info`` is a dict of (N,) arrays, one per single-env key, each with a
 ``_key`` bool mask of the rows it holds (:class:`gymnasium.vector.SyncVectorEnv`). The keys
-and dtypes are the single env's (:func:`predef_env.env.step_info`: t, u, q, e, yr in float64,
+and dtypes are the single env's (:func:`predef_env.step_terms.step_info`: t, u, q, e, yr in float64,
 quantizer_switches int64, diverged and action_clipped bool) plus, with a constraint monitor,
 :data:`predef_env.constraints.INFO_DTYPES`.
 """

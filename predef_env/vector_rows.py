@@ -12,7 +12,7 @@ reset and reads while it steps, held as (N,) arrays (rows = sub-environments):
   (a :class:`~predef_env.reference.RandomSmoothReference`), or one deep copy per row of any
   other reference with a random reset (evaluated in a loop);
 - the load disturbance's phase (rad) and the plant constants of
-  :func:`~predef_env.env.episode_constants` (``M``, ``L``, ``u_per_action``, ``q_factor``).
+  :func:`~predef_env.step_terms.episode_constants` (``M``, ``L``, ``u_per_action``, ``q_factor``).
 
 Units as in :mod:`predef_env.env`: t in s, x in rad, rad/s, rad/s^2, q = Q(u) in rad/s^3.
 """
@@ -26,10 +26,11 @@ from typing import Any
 import numpy as np
 
 from predef_env.dynamics import HeldInputIntegrator, PerRowIntegrator
-from predef_env.env import QuantizedElectromechEnv, episode_constants, load_disturbance
+from predef_env.env import QuantizedElectromechEnv
 from predef_env.plant import RANDOMIZED_PARAMS, ElectromechanicalPlant, StrictFeedbackPlant
 from predef_env.randomization import SubEnvRandomness
 from predef_env.reference import MultiSineRows, RandomSmoothReference, Reference
+from predef_env.step_terms import episode_constants, load_disturbance
 
 __all__ = ["EpisodeRows"]
 

@@ -9,7 +9,7 @@ import pytest
 import predef_env
 from predef_env import QuantizedElectromechEnv, normalized_score
 from predef_env.config import ConfigError
-from predef_env.env import EnvConfig
+from predef_env.env_config import EnvConfig
 from predef_env.tasks import RL_ENV_ID, RL_ROBUST_ENV_ID, TASKS, reference_returns
 
 RL_IDS = [RL_ENV_ID, RL_ROBUST_ENV_ID]

@@ -1,0 +1,99 @@
+"""The terms of a control step, written once for the single and the vector env.
+
+Pure functions on floats (:class:`~predef_env.env.QuantizedElectromechEnv`) and on (N,)
+arrays (:class:`~predef_env.vector.QuantizedElectromechVectorEnv`), so both envs compute
+the same numbers: :func:`task_reward` (the default reward), :func:`observation_names` and
+:func:`observation_entries` (the observation layout), :func:`step_info` (the ``info`` keys),
+:func:`load_disturbance` (d on x2) and :func:`episode_constants` / :func:`max_q_factor`
+(per-episode constants of the true plant). Units as in :mod:`predef_env.env`: t in s, e in
+rad, u and Q(u) in rad/s^3, d in rad/s^2.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from predef_env.env_config import RewardConfig
+
+__all__ = ["task_reward", "observation_names", "observation_entries", "step_info",
+           "load_disturbance", "episode_constants", "max_q_factor"]
+
+
+def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float):
+    """The default reward, written once for floats and arrays (single and vector env).
+
+    ``-w_e min(e^2, e_clip^2) - w_u min((u/u_s)^2, 1e2) + w_b 1[t >= T_j, |e| <= band]``, or
+    ``-w_e e_clip^2 - w_d`` on the step that diverges. e in rad, u in rad/s^3, t in s.
+    """
+    with np.errstate(invalid="ignore", over="ignore"):
+        r = (-rc.tracking_weight * np.minimum(e * e, rc.error_clip**2)
+             - rc.effort_weight * np.minimum((u / rc.effort_scale) ** 2, 1e2)
+             + rc.band_bonus * ((t >= predefined_time - 1e-9) & (np.abs(e) <= rc.band)))
+    return np.where(diverged, -rc.tracking_weight * rc.error_clip**2 - rc.divergence_penalty, r)
+
+
+def observation_names(m: int) -> list[str]:
+    """Names of the 2m+4 observation entries in layout order (keys of ``env.obs_index``)."""
+    states = [f"x{i + 1}" for i in range(m)]
+    return states + [f"yr{k}" for k in range(m + 1)] + ["e", "t_over_T", "q"]
+
+
+def observation_entries(x, yr, t_over_T, q) -> list:
+    """The observation entries in layout order (``obs_index``), for floats or arrays.
+
+    ``[x_1..x_m, y_r..y_r^(m), x_1 - y_r, t/T_j, Q(u)]``: x (m entries, rad, rad/s, rad/s^2),
+    yr (m+1 entries, rad/s^k), t_over_T (1), q (rad/s^3). Each entry is a float (single env)
+    or an (n,) array (vector env, x and yr given as sequences of columns).
+    """
+    return [*x, *yr, x[0] - yr[0], t_over_T, q]
+
+
+def step_info(t, u, q, e, yr, switches, diverged, clipped) -> dict[str, Any]:
+    """The ``info`` dict (keys in the module docstring), for floats or (n,) arrays.
+
+    t (s), u (applied action after clipping, rad/s^3), q (Q(u), rad/s^3), e (y - y_r, rad),
+    yr (y_r, rad), switches (quantizer level changes so far), diverged, clipped (flags).
+    """
+    return {"t": t, "u": u, "q": q, "e": e, "yr": yr, "quantizer_switches": switches,
+            "diverged": diverged, "action_clipped": clipped}
+
+
+def load_disturbance(k, dt: float, bias: float, amplitude: float, omega: float, phase,
+                     sin=math.sin):
+    """Load disturbance d (rad/s^2 on x_2) held over the period that starts at t = k dt.
+
+    ``bias + amplitude sin(omega k dt + phase)``; k an int or an array of step counts, phase in
+    rad (float or array); pass ``sin=np.sin`` for arrays.
+    """
+    return bias + amplitude * sin(omega * k * dt + phase)
+
+
+def episode_constants(params, v0_max: float | None, u_max: float, supply_fraction: bool):
+    """Per-episode constants of the true plant, for floats or (n,) arrays of parameters.
+
+    Returns (M, L, u per unit action, q observation factor): M and L of the
+    :class:`~predef_env.plant.ElectromechParams` ``params`` (NaN for None; the constraint
+    monitor's I = M x3), and with ``supply_fraction`` u = a v0_max/(M L) per unit action and
+    the factor u_max/(that) of the q entry (else 1 and 1).
+    """
+    M, L = (math.nan, math.nan) if params is None else (params.M, params.L)
+    u_per_a = v0_max / (M * L) if supply_fraction else 1.0
+    return M, L, u_per_a, (u_max / u_per_a if supply_fraction else 1.0)
+
+
+def max_q_factor(nominal, f: float) -> float:
+    """Largest q observation factor of :func:`episode_constants` over the randomisation box.
+
+    ``nominal``: the nominal :class:`~predef_env.plant.ElectromechParams`, f the relative
+    half-width of ``param_randomization`` (1 without it). Used with ``supply_fraction``.
+    M L is monotone in each parameter (increasing in J, m, M0, L0, R0, L; decreasing in Kt),
+    so its minimum over the box is at one corner.
+    """
+    if not f:
+        return 1.0
+    lo = nominal.replace(**{k: getattr(nominal, k) * ((1.0 + f) if k == "Kt" else (1.0 - f))
+                            for k in ("J", "m", "M0", "L0", "R0", "L", "Kt")})
+    return (nominal.M * nominal.L) / (lo.M * lo.L)
