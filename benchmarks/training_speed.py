@@ -111,7 +111,7 @@ def training_lines(repeats: int, load, machine: str) -> list[str]:
     def col(key: str) -> list[float]:
         return [r[key] for r in runs]
 
-    lines = [f"Machine: {machine}; load average at the start {start_load}.", "",
+    lines = [f"Machine: {machine} (before the training repeats: {start_load}).", "",
              f"Training (`predef train`, whole command) and SB3/sbx on Pendulum-v1 (defaults, "
              f"learn() only), env-steps/s, median (min-max) over {repeats} repeats; "
              f"`predef train --timesteps` {TRAIN_STEPS}:", "",
