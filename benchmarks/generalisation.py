@@ -42,6 +42,7 @@ from agents.run_config import load_run_config, make_env  # noqa: E402
 
 CONFIG = "configs/tuned.yaml"
 OUT = Path("results/generalisation")
+PARTS = ("references", "printed", "robustness")
 
 REFERENCES: dict[str, Any] = {
     "sin t (tuned for)": "sine",
@@ -93,25 +94,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--n", type=int, default=64, help="start states per case at dt >= 1e-3")
     p.add_argument("--n-fine", type=int, default=8, help="start states at dt = 1e-4")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--parts", nargs="+", default=list(PARTS), choices=PARTS,
+                   help="which groups to run (default all)")
+    p.add_argument("--out", default=str(OUT), help="output folder")
     args = p.parse_args(argv)
     n, seed = args.n, args.seed
     rows = []
-    for label, ref in REFERENCES.items():
-        rows.append(batch_row("reference (dawson1994)", label, {"reference": ref}, n, seed))
-    for dt, nn in ((0.01, n), (1e-3, n), (1e-4, args.n_fine)):
-        rows.append(batch_row("printed plant, sin t", f"dt {dt:g} s",
-                              {"plant": "paper", "dt": dt}, nn, seed))
-    base = load_run_config(CONFIG)
-    for preset in ("dawson1994", "paper"):
-        for name, env in robustness_scenarios(base).items():
-            rows.append(batch_row(f"robustness ({preset})", name, {"plant": preset, **env},
-                                  n, seed))
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "rows.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
+    if "references" in args.parts:
+        for label, ref in REFERENCES.items():
+            rows.append(batch_row("reference (dawson1994)", label, {"reference": ref}, n, seed))
+    if "printed" in args.parts:
+        for dt, nn in ((0.01, n), (1e-3, n), (1e-4, args.n_fine)):
+            rows.append(batch_row("printed plant, sin t", f"dt {dt:g} s",
+                                  {"plant": "paper", "dt": dt}, nn, seed))
+    if "robustness" in args.parts:
+        base = load_run_config(CONFIG)
+        for preset in ("dawson1994", "paper"):
+            for name, env in robustness_scenarios(base).items():
+                rows.append(batch_row(f"robustness ({preset})", name,
+                                      {"plant": preset, **env}, n, seed))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rows.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     md = markdown(rows, f"<!-- python benchmarks/generalisation.py --n {n} --n-fine "
                         f"{args.n_fine} --seed {seed}; {CONFIG}, T_j 14.68 s, band 0.05 rad, "
                         "40 s -->")
-    (OUT / "table.md").write_text(md)
+    (out / "table.md").write_text(md)
     print(md, end="")
     return 0
 
