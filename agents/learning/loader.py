@@ -134,6 +134,10 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
     if not model_file.is_file():
         raise ConfigError(f"no {model_file.name} in {path}")
     backend = resolved.get("backend", "sb3")
+    if backend == "sb3":  # small networks, small batches: more threads only contend (as in training)
+        import torch
+
+        torch.set_num_threads(int(resolved.get("torch_threads", 1)))
     cls = algo_class(resolved["algo"], backend)
     model = cls.load(model_file, **({"device": "cpu"} if backend == "sb3" else {}))
     vecnormalize = None
