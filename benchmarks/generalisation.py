@@ -33,11 +33,11 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from robustness import scenarios as robustness_scenarios  # noqa: E402
+
 from agents.experiments.batch import run_batch  # noqa: E402
 from agents.experiments.evaluate import episode_seeds  # noqa: E402
 from agents.experiments.montecarlo import montecarlo_start_states  # noqa: E402
-from robustness import scenarios as robustness_scenarios  # noqa: E402
-
 from agents.run_config import load_run_config, make_env  # noqa: E402
 
 CONFIG = "configs/tuned.yaml"
