@@ -9,9 +9,10 @@ one normal per noisy state and observation):
 1. x(0) ~ U(-x0_range, x0_range) (unless given), then the ``param_randomization`` factors
    U(1-f, 1+f), one per :data:`~predef_env.plant.RANDOMIZED_PARAMS`;
 2. the reference's parameters (:meth:`RandomSmoothReference.draw
-   <predef_env.reference.RandomSmoothReference.draw>`: omegas, phases, a Dirichlet split),
-   or ``reset(rng)`` of the sub-environment's own copy of any other reference with a
-   random reset;
+   <predef_env.reference.RandomSmoothReference.draw>`: omegas, phases, a Dirichlet split;
+   :meth:`SwitchedReference.draw <predef_env.reference.SwitchedReference.draw>`: a kind and
+   its parameters), or ``reset(rng)`` of the sub-environment's own copy of any other
+   reference with a random reset;
 3. the disturbance phase U(0, 2 pi) (``random_phase``);
 4. measurement noise: N(0, 1) per noisy state (std > 0, in state order) and observation,
    the reset observation first.
@@ -36,7 +37,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from predef_env.plant import RANDOMIZED_PARAMS
-from predef_env.reference import RandomSmoothReference, Reference
+from predef_env.reference import RandomSmoothReference, Reference, SwitchedReference
 
 __all__ = ["SubEnvRandomness", "EpisodeDraws", "NOISE_BLOCK"]
 
@@ -49,7 +50,8 @@ class EpisodeDraws(NamedTuple):
     x0: (k, m) drawn x(0) (None where the caller gives x(0)). factors: (k, 10) plant
     parameter factors (None without randomisation). amplitudes, omegas, phases: (k, C)
     parameters of a :class:`RandomSmoothReference` (None otherwise). phase: (k,) disturbance
-    phase, rad (None without ``random_phase``).
+    phase, rad (None without ``random_phase``). switched: k (kind, reference) draws of a
+    :class:`SwitchedReference` (None otherwise).
     """
 
     x0: np.ndarray | None
@@ -58,6 +60,7 @@ class EpisodeDraws(NamedTuple):
     omegas: np.ndarray | None
     phases: np.ndarray | None
     phase: np.ndarray | None
+    switched: list[tuple[str, Reference]] | None = None
 
 
 class SubEnvRandomness:
@@ -67,9 +70,9 @@ class SubEnvRandomness:
         n: number of sub-environments.
         x0_range: (m,) half-widths of the x(0) draw; None when x(0) is fixed by the config.
         param_randomization: f of the factors U(1-f, 1+f) (0: none drawn).
-        reference: the template's reference: a :class:`RandomSmoothReference` is drawn
-            as parameters, any other reference with its own ``reset`` is reset per row in
-            ``references`` (given to :meth:`draw_episodes`).
+        reference: the template's reference: a :class:`RandomSmoothReference` or a
+            :class:`SwitchedReference` is drawn as parameters, any other reference with its
+            own ``reset`` is reset per row in ``references`` (given to :meth:`draw_episodes`).
         random_phase: draw the disturbance phase.
         noise_std: (m,) measurement noise std per state (0: none drawn).
     """
@@ -81,7 +84,9 @@ class SubEnvRandomness:
         self._x0_range = None if x0_range is None else np.asarray(x0_range, dtype=float)
         self._f = float(param_randomization)
         self._random_ref = reference if isinstance(reference, RandomSmoothReference) else None
-        self._reset_ref = self._random_ref is None and type(reference).reset is not Reference.reset
+        self._switched_ref = reference if isinstance(reference, SwitchedReference) else None
+        self._reset_ref = (self._random_ref is None and self._switched_ref is None
+                           and type(reference).reset is not Reference.reset)
         self._random_phase = bool(random_phase)
         std = np.asarray(noise_std, dtype=float)
         self._m = std.size
@@ -134,6 +139,7 @@ class SubEnvRandomness:
         raw = np.empty((k, width))
         expo = np.empty((k, c))
         raw_phase = np.empty(k) if self._random_phase else None
+        switched = None if self._switched_ref is None else []
         noisy = bool(self.noise_cols.size)
         if noisy:
             self._left[rows] = max_observations
@@ -145,6 +151,8 @@ class SubEnvRandomness:
                 raw[j] = rng.random(width)
             if c:
                 expo[j] = rng.standard_exponential(c)
+            elif switched is not None:
+                switched.append(self._switched_ref.draw(rng))
             elif self._reset_ref:
                 references[i].reset(rng)
             if raw_phase is not None:
@@ -156,7 +164,7 @@ class SubEnvRandomness:
         factors = u[:, m:m + n_f] if n_f else None
         phase = None if raw_phase is None else 0.0 + (2.0 * math.pi - 0.0) * raw_phase
         if not c:
-            return EpisodeDraws(x0, factors, None, None, None, phase)
+            return EpisodeDraws(x0, factors, None, None, None, phase, switched)
         acc = expo[:, 0].copy()
         for col in range(1, c):  # the running sum, in order
             acc += expo[:, col]

@@ -37,7 +37,6 @@ __all__ = [
     "SmoothStepReference",
     "RandomSmoothReference",
     "SwitchedReference",
-    "MultiSineRows",
     "sine_sum",
     "make_reference",
 ]
@@ -269,24 +268,30 @@ class SwitchedReference(Reference):
         self._current: Reference = SineReference(self.amplitude[1], self.omega[0])
         self.reset(np.random.default_rng(0))
 
-    def reset(self, rng=None):
-        rng = np.random.default_rng() if rng is None else rng
-        self.kind = self.kinds[int(rng.integers(len(self.kinds)))]
+    def draw(self, rng: np.random.Generator) -> tuple[str, Reference]:
+        """One episode's (kind, reference) from ``rng``: the kind, then its parameters.
+
+        :meth:`reset` uses it; the vector env calls it with each sub-environment's generator
+        and evaluates the drawn parameters as arrays (:mod:`predef_env.reference_rows`).
+        """
+        kind = self.kinds[int(rng.integers(len(self.kinds)))]
         a_lo, a_hi = self.amplitude
-        if self.kind == "sine":
-            self._current = SineReference(float(rng.uniform(a_lo, a_hi)),
-                                          float(rng.uniform(*self.omega)),
-                                          float(rng.uniform(0.0, 2.0 * math.pi)))
-        elif self.kind == "multisine":
+        if kind == "sine":
+            return kind, SineReference(float(rng.uniform(a_lo, a_hi)),
+                                       float(rng.uniform(*self.omega)),
+                                       float(rng.uniform(0.0, 2.0 * math.pi)))
+        if kind == "multisine":
             n = self.n_components
             w = rng.uniform(*self.omega, n)
             ph = rng.uniform(0.0, 2.0 * math.pi, n)
             a = float(rng.uniform(a_lo, a_hi)) * rng.dirichlet(np.ones(n))
-            self._current = MultiSineReference(a.tolist(), w.tolist(), ph.tolist())
-        else:
-            start, end = rng.uniform(-a_hi, a_hi, 2)
-            self._current = SmoothStepReference(float(end - start), float(rng.uniform(*self.t_step)),
-                                                float(rng.uniform(*self.width)), float(start))
+            return kind, MultiSineReference(a.tolist(), w.tolist(), ph.tolist())
+        start, end = rng.uniform(-a_hi, a_hi, 2)
+        return kind, SmoothStepReference(float(end - start), float(rng.uniform(*self.t_step)),
+                                         float(rng.uniform(*self.width)), float(start))
+
+    def reset(self, rng=None):
+        self.kind, self._current = self.draw(np.random.default_rng() if rng is None else rng)
 
     def derivatives(self, t, order):
         return self._current.derivatives(t, order)
@@ -321,54 +326,6 @@ def _range(name: str, value: Any, check) -> tuple[float, float]:
     if hi < lo:
         raise ConfigError(f"{name} must have low <= high, got {value!r}")
     return lo, hi
-
-
-class MultiSineRows:
-    """Multi-sines with their own parameters in each of n rows (the vector env's references).
-
-    Row i is ``sum_c A_ic sin(w_ic t + phi_ic)`` (no offset), as a
-    :class:`MultiSineReference` with those parameters, and :meth:`derivatives` gives the
-    same numbers as its ``derivatives`` (the same operations in the same order, with
-    A w^k and the sign of each derivative's sin/cos precomputed when a row is set).
-
-    Args:
-        n: number of rows.
-        n_components: sines per row.
-        order: highest derivative returned.
-    """
-
-    def __init__(self, n: int, n_components: int, order: int):
-        self.order = order
-        self._omega = np.zeros((n_components, n))
-        self._phase = np.zeros((n_components, n))
-        self._coef = np.zeros((order + 1, n_components, n))  # +-A w^k
-
-    def set_rows(self, rows: np.ndarray, amplitudes: np.ndarray, omegas: np.ndarray,
-                 phases: np.ndarray) -> None:
-        """Parameters of ``rows`` (k,): amplitudes, omegas (rad/s), phases (rad), each (k, C)."""
-        a, w = np.asarray(amplitudes, dtype=float).T, np.asarray(omegas, dtype=float).T
-        self._omega[:, rows] = w
-        self._phase[:, rows] = np.asarray(phases, dtype=float).T
-        for k in range(self.order + 1):
-            # d^k/dt^k sin = sin, cos, -sin, -cos: the sign goes into the coefficient.
-            self._coef[k][:, rows] = (a * w**k) * (1.0 if k % 4 < 2 else -1.0)
-
-    def derivatives(self, t: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """y_r..y_r^(order) (order+1, len(t)) at times t (s) of ``rows`` (None: all rows)."""
-        w, ph, coef = self._omega, self._phase, self._coef
-        if rows is not None:
-            w, ph, coef = w[:, rows], ph[:, rows], coef[:, :, rows]
-        arg = w * t + ph
-        s, c = np.sin(arg), np.cos(arg)
-        out = np.empty((self.order + 1, arg.shape[1]))
-        for k in range(self.order + 1):
-            terms = coef[k] * (s if k % 2 == 0 else c)
-            # Summed over components in order, as MultiSineReference accumulates them.
-            acc = out[k]
-            np.copyto(acc, terms[0])
-            for term in terms[1:]:
-                acc += term
-        return out
 
 
 _KINDS = {

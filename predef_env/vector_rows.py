@@ -8,9 +8,11 @@ reset and reads while it steps, held as (N,) arrays (rows = sub-environments):
 - the plant: one shared :class:`~predef_env.dynamics.HeldInputIntegrator`, or under
   ``param_randomization`` a :class:`~predef_env.dynamics.PerRowIntegrator` with each row's
   parameters (``factors`` (N, 10), the :data:`~predef_env.plant.RANDOMIZED_PARAMS` order);
-- the reference: shared (deterministic), :class:`~predef_env.reference.MultiSineRows`
-  (a :class:`~predef_env.reference.RandomSmoothReference`), or one deep copy per row of any
-  other reference with a random reset (evaluated in a loop);
+- the reference: shared (deterministic), :class:`~predef_env.reference_rows.MultiSineRows`
+  (a :class:`~predef_env.reference.RandomSmoothReference`),
+  :class:`~predef_env.reference_rows.SwitchedRows` (a
+  :class:`~predef_env.reference.SwitchedReference`), or one deep copy per row of any other
+  reference with a random reset (evaluated in a loop);
 - the load disturbance's phase (rad) and the plant constants of
   :func:`~predef_env.step_terms.episode_constants` (``M``, ``L``, ``u_per_action``, ``q_factor``).
 
@@ -29,7 +31,8 @@ from predef_env.dynamics import HeldInputIntegrator, PerRowIntegrator
 from predef_env.env import QuantizedElectromechEnv
 from predef_env.plant import RANDOMIZED_PARAMS, ElectromechanicalPlant, StrictFeedbackPlant
 from predef_env.randomization import SubEnvRandomness
-from predef_env.reference import MultiSineRows, RandomSmoothReference, Reference
+from predef_env.reference import RandomSmoothReference, Reference, SwitchedReference
+from predef_env.reference_rows import MultiSineRows, SwitchedRows
 from predef_env.step_terms import episode_constants, load_disturbance
 
 __all__ = ["EpisodeRows"]
@@ -54,6 +57,9 @@ class EpisodeRows:
         if isinstance(ref, RandomSmoothReference):
             self.reference_kind = "random"
             self._ref_rows = MultiSineRows(n, ref.n_components, env.order)
+        elif isinstance(ref, SwitchedReference):
+            self.reference_kind = "switched"
+            self._ref_rows = SwitchedRows(n, ref, env.order)
         elif type(ref).reset is Reference.reset:
             self.reference_kind = "shared"
         else:
@@ -104,6 +110,8 @@ class EpisodeRows:
                 self.q_factor[rows] = qf
         if draws.amplitudes is not None:
             self._ref_rows.set_rows(rows, draws.amplitudes, draws.omegas, draws.phases)
+        if draws.switched is not None:
+            self._ref_rows.set_rows(rows, draws.switched)
         if draws.phase is not None:
             self.phase[rows] = draws.phase
         return x0
@@ -127,7 +135,7 @@ class EpisodeRows:
                 col = self.reference.derivatives_list(int(k[0]) * dt, m)
                 return np.repeat(np.array(col)[:, None], k.size, axis=1)
             return self.reference.derivatives(k * dt, m)
-        if self.reference_kind == "random":
+        if self.reference_kind in ("random", "switched"):
             return self._ref_rows.derivatives(k * dt, rows)
         refs = self._refs if rows is None else [self._refs[i] for i in rows.tolist()]
         out = np.empty((m + 1, k.size))

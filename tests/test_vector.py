@@ -409,7 +409,8 @@ def test_per_row_integrator_matches_each_plants_integrator(preset, method):
 
 
 def test_multisine_rows_match_multisine_references():
-    from predef_env.reference import MultiSineReference, MultiSineRows, RandomSmoothReference
+    from predef_env.reference import MultiSineReference, RandomSmoothReference
+    from predef_env.reference_rows import MultiSineRows
 
     ref = RandomSmoothReference(n_components=4)
     rng = np.random.default_rng(3)
@@ -511,3 +512,69 @@ def test_noise_blocks_and_early_resets_keep_single_env_streams(block, monkeypatc
             o = env.reset()[0] if done[i] else env.step(a[i])[0]
             np.testing.assert_allclose(obs[i], o, **TOL)
         done = term | trunc
+
+
+# --- the Robust RL id: switched references as arrays ---------------------------------------
+
+def test_switched_rows_match_each_drawn_reference():
+    """SwitchedRows = the drawn sine, multisine or smooth step of each row, at every order."""
+    from predef_env.reference import SwitchedReference
+    from predef_env.reference_rows import SwitchedRows
+
+    ref = SwitchedReference()
+    n = 90
+    drawn = [ref.draw(np.random.default_rng(s)) for s in range(n)]
+    assert {kind for kind, _ in drawn} == set(ref.kinds)
+    rows = SwitchedRows(n, ref, 3)
+    rows.set_rows(np.arange(n), drawn)
+    assert [ref.kinds[i] for i in rows.kind] == [kind for kind, _ in drawn]
+    t = np.random.default_rng(1).uniform(0.0, 40.0, n)
+    got = rows.derivatives(t)
+    assert got.shape == (4, n)
+    for i, (_, r) in enumerate(drawn):
+        np.testing.assert_allclose(got[:, i], r.derivatives_list(t[i], 3), rtol=1e-12, atol=1e-12)
+    sub = np.array([3, 40, 77])
+    np.testing.assert_array_equal(rows.derivatives(t[sub], sub), got[:, sub])
+    rows.set_rows(sub, drawn[:3])  # redrawn rows take their new kind and parameters
+    for j, i in enumerate(sub.tolist()):
+        np.testing.assert_allclose(rows.derivatives(t[i:i + 1], np.array([i]))[:, 0],
+                                   drawn[j][1].derivatives_list(t[i], 3), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("seeds", [[11, 3, 2024, 7, 0, 5, 9, 42], list(range(300, 308))])
+def test_robust_id_matches_single_envs_with_resets(seeds):
+    """The Robust id's vector env (arrays) = single envs: switched references, randomised plants,
+    noise and the disturbance phase, over autoresets (short episodes and limit terminations)."""
+    from predef_env.tasks import RL_ROBUST_ENV_ID, TASKS
+
+    kw = dict(TASKS[RL_ROBUST_ENV_ID], t_final=0.5)
+    n = len(seeds)
+    vec = QuantizedElectromechVectorEnv(n, backend="arrays", **kw)
+    assert vec._rows.reference_kind == "switched"
+    singles = [QuantizedElectromechEnv(**kw) for _ in range(n)]
+    obs, info = vec.reset(seed=seeds)
+    for i, (env, s) in enumerate(zip(singles, seeds)):
+        o, inf = env.reset(seed=s)
+        np.testing.assert_allclose(obs[i], o, **TOL)
+        assert info["yr"][i] == pytest.approx(inf["yr"], rel=1e-12, abs=1e-12)
+    rng = np.random.default_rng(8)
+    done = np.zeros(n, bool)
+    kinds, resets = set(), 0
+    for _ in range(160):  # about three 50-step episodes per row
+        a = rng.uniform(-1.0, 1.0, (n, 1)).astype(np.float32)
+        obs, rew, term, trunc, info = vec.step(a)
+        for i, env in enumerate(singles):
+            if done[i]:
+                (o, inf), r, te, tr = env.reset(), 0.0, False, False
+                resets += 1
+            else:
+                o, r, te, tr, inf = env.step(a[i])
+            kinds.add(env.reference.kind)
+            np.testing.assert_allclose(obs[i], o, **TOL)
+            np.testing.assert_allclose(vec.state[i], env.state, **TOL)
+            assert rew[i] == pytest.approx(r, rel=1e-9, abs=1e-9)
+            assert (term[i], trunc[i]) == (te, tr)
+            assert info["yr"][i] == pytest.approx(inf["yr"], rel=1e-12, abs=1e-12)
+            assert info["e"][i] == pytest.approx(inf["e"], rel=1e-9, abs=1e-9)
+        done = term | trunc
+    assert resets >= 2 * n and kinds == {"sine", "multisine", "step"}
