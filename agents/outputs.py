@@ -38,7 +38,7 @@ import numpy as np
 from predef_env.config import ConfigError, to_dict
 
 __all__ = ["run_directory", "check_run_dir", "write_json", "dumps_json", "read_json",
-           "strict_json_value", "write_csv", "NONFINITE_STRINGS"]
+           "strict_json_value", "restrict_json_file", "write_csv", "NONFINITE_STRINGS"]
 
 NONFINITE_STRINGS = {"Infinity": math.inf, "-Infinity": -math.inf, "NaN": math.nan}
 _PARTIAL = ".partial-"
@@ -132,10 +132,10 @@ def dumps_json(obj: Any, indent: int | None = 2) -> str:
     return json.dumps(strict_json_value(obj), indent=indent, allow_nan=False)
 
 
-def write_json(obj: Any, path: str | os.PathLike) -> None:
+def write_json(obj: Any, path: str | os.PathLike, indent: int | None = 2) -> None:
     """Write ``obj`` as strict JSON (``dumps_json``) to ``path``, creating its folder."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(dumps_json(obj) + "\n")
+    Path(path).write_text(dumps_json(obj, indent=indent) + "\n")
 
 
 def read_json(path: str | os.PathLike) -> Any:
@@ -151,6 +151,25 @@ def read_json(path: str | os.PathLike) -> Any:
         return v
 
     return back(json.loads(Path(path).read_text()))
+
+
+def restrict_json_file(path: str | os.PathLike) -> bool:
+    """Rewrite a JSON file that holds bare ``Infinity``/``NaN`` as strict JSON; True if changed.
+
+    Read with Python's permissive parser, written with :func:`write_json` (values and key
+    order unchanged, the file's indent kept). The committed files written before the strict
+    writer were converted so: ``git ls-files '*.json' | xargs python -c "import sys;
+    from agents.outputs import restrict_json_file as r; [r(f) for f in sys.argv[1:]]"``.
+    """
+    path = Path(path)
+    text = path.read_text()
+    found: list[str] = []
+    data = json.loads(text, parse_constant=lambda name: found.append(name) or float(name))
+    if not found:
+        return False
+    second = text.split("\n", 2)[1] if text.count("\n") > 1 else ""
+    write_json(data, path, indent=len(second) - len(second.lstrip(" ")) or None)
+    return True
 
 
 def write_csv(rows: list[dict[str, Any]], path: Path) -> None:

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import argparse
 import glob
-import json
 import sys
 from pathlib import Path
+
+from agents.outputs import write_json
 
 
 def run_rates(folders: list[str]) -> list[dict]:
@@ -100,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
                   + (f" ({e['rate_from']})" if "rate_from" in e else ""))
         print(f"total: {result['remaining']['total_hours_one_worker']} h (one worker)")
     if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+        write_json(result, args.json, indent=1)
     return 0
 
 

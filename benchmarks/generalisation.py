@@ -22,7 +22,6 @@ Writes results/generalisation/table.md and rows.json. Units: e in rad, T_s in s.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -38,6 +37,7 @@ from robustness import scenarios as robustness_scenarios  # noqa: E402
 from agents.experiments.batch import run_batch  # noqa: E402
 from agents.experiments.evaluate import episode_seeds  # noqa: E402
 from agents.experiments.montecarlo import montecarlo_start_states  # noqa: E402
+from agents.outputs import write_json  # noqa: E402
 from agents.run_config import load_run_config, make_env  # noqa: E402
 
 CONFIG = "configs/tuned.yaml"
@@ -115,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                       {"plant": preset, **env}, n, seed))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "rows.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
+    write_json(rows, out / "rows.json", indent=1)
     md = markdown(rows, f"<!-- python benchmarks/generalisation.py --n {n} --n-fine "
                         f"{args.n_fine} --seed {seed}; {CONFIG}, T_j 14.68 s, band 0.05 rad, "
                         "40 s -->")

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -45,6 +44,7 @@ from agents.control.backstepping import PredefinedTimeBackstepping
 from agents.experiments.batch import run_batch
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.montecarlo import montecarlo_start_states
+from agents.outputs import write_json
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import dump_yaml
 
@@ -237,7 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.cmd == "search":
         best, md = search(args.n, args.trials, args.seed)
         (OUT / "search.md").write_text(md)
-        (OUT / "search_best.json").write_text(json.dumps(best, indent=2, default=float) + "\n")
+        write_json(best, OUT / "search_best.json")
         dump_yaml({"description": f"best set of networks_ablation.py search (trial "
                                   f"{best['trial']}, help score {best['score']:.2f})",
                    **best["set"]}, OUT / "searched_set.yaml")

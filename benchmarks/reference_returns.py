@@ -22,6 +22,7 @@ import numpy as np
 
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.rollout import run_episode
+from agents.outputs import dumps_json, write_json
 from agents.paths import CONFIG_DIR as CONFIGS
 from agents.policy import load_policy
 from agents.run_config import RunConfig, make_env
@@ -66,12 +67,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['oracle']['mean_return']:.2f} (oracle ended by a constraint in "
               f"{row['oracle']['ended_by_constraint']}/{row['episodes']})")
     if args.check:
-        stored = json.loads(OUT.read_text())
-        same = stored == json.loads(json.dumps(table))
+        same = json.loads(OUT.read_text()) == json.loads(dumps_json(table))
         print("matches the stored file" if same else "DIFFERS from the stored file")
         return 0 if same else 1
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(table, indent=1) + "\n")
+    write_json(table, OUT, indent=1)
     print(f"wrote {OUT}")
     return 0
 

@@ -36,7 +36,6 @@ T_j = 20 s, on the Monte Carlo start states, for both plants at dt = 0.01 s
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -49,6 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents.experiments.simulation import extra_metrics, run  # noqa: E402
+from agents.outputs import read_json, write_json  # noqa: E402
 from agents.run_config import load_run_config  # noqa: E402
 from predef_env.plant import make_plant  # noqa: E402
 
@@ -117,7 +117,7 @@ def one_run(preset: str, dt: float, env_over: dict, ctl_over: dict) -> dict[str,
 def factors(dts: list[float], only: list[str] | None = None) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     path = RESULTS / "factors.json"
-    data = json.loads(path.read_text()) if path.exists() else {}
+    data = read_json(path) if path.exists() else {}
     for dt in dts:
         for preset in PRESETS:
             for name, (env_over, ctl_over, presets) in VARIANTS.items():
@@ -129,7 +129,7 @@ def factors(dts: list[float], only: list[str] | None = None) -> None:
                 print(f"{key:70s} max|e|>=T {_fmt(r['max_abs_error_after_T'])} rmse {_fmt(r['rmse'])} "
                       f"out {_fmt(r['outside_compact_frac'], 2)} div {r['diverged']} "
                       f"({r['wall_s']:.0f}s)", flush=True)
-                path.write_text(json.dumps(data, indent=1, default=float) + "\n")
+                write_json(data, path, indent=1)
     write_factor_table(data)
 
 
@@ -225,7 +225,7 @@ def linear() -> None:
         out[preset]["u_required_exact_tracking"] = req
         lines.append(f"| {preset} | {req['mean']:.4g} | {req['var']:.4g} | {req['max_abs']:.4g} | "
                      f"{req['max_abs_v0']:.4g} |")
-    (RESULTS / "linear.json").write_text(json.dumps(out, indent=1) + "\n")
+    write_json(out, RESULTS / "linear.json", indent=1)
     (RESULTS / "linear.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -281,7 +281,7 @@ def diagnose() -> None:
     out["paper_false_equilibrium"] = eq
     lines += ["", "paper preset, dt = 0.01 s, final state: " + ", ".join(
         f"{k} = {_fmt(v, 4)}" for k, v in eq.items())]
-    (RESULTS / "diagnose.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
+    write_json(out, RESULTS / "diagnose.json", indent=1)
     (RESULTS / "diagnose.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -309,7 +309,7 @@ def voltage(v0s: list[float], n: int, seed: int) -> None:
                      f"{_fmt(r['frac_settled'])} | {_fmt(r['max_err_after_T_worst'])} | "
                      f"{_fmt(r['settling_time_worst'])} | {_fmt(r['settling_time_median'])} |")
         print(lines[-1], flush=True)
-    (RESULTS / "voltage.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
+    write_json(out, RESULTS / "voltage.json", indent=1)
     (RESULTS / "voltage.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -336,7 +336,7 @@ def gain_sweep(n: int, seed: int) -> None:
             lines.append(f"| {plant} | {p:g} | {cascade_gain(p, 20.0):.3g} | {_fmt(r['frac_settled'])} | "
                          f"{_fmt(r['max_err_after_T_median'])} | {r['n_diverged']} |")
             print(lines[-1], flush=True)
-    (RESULTS / "gain_sweep.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
+    write_json(out, RESULTS / "gain_sweep.json", indent=1)
     (RESULTS / "gain_sweep.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -369,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.cmd == "gains":
         gain_sweep(args.n, args.seed)
     else:
-        write_factor_table(json.loads((RESULTS / "factors.json").read_text()))
+        write_factor_table(read_json(RESULTS / "factors.json"))
     return 0
 
 

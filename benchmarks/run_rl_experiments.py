@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import shlex
 import shutil
@@ -30,6 +29,8 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
+
+from agents.outputs import read_json
 
 ROOT = Path(__file__).resolve().parents[1]
 GRID = ROOT / "configs" / "sweeps" / "rl_experiments.yaml"
@@ -169,7 +170,7 @@ METRICS = [  # (column, source, key): eval = predef evaluate summary mean; mc = 
 
 
 def _load(path: Path) -> dict | None:
-    return json.loads(path.read_text()) if path.is_file() else None
+    return read_json(path) if path.is_file() else None
 
 
 def _row_values(out: Path, train_dir: Path | None = None) -> dict[str, float] | None:

@@ -21,7 +21,6 @@ the same repeat. Reported: median and min-max over the repeats.
 
 from __future__ import annotations
 
-import json
 import os
 import statistics
 import subprocess
@@ -31,6 +30,8 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+
+from agents.outputs import dumps_json, read_json
 
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN_STEPS = {"ppo": 61440, "sac": 3000, "td3": 3000}  # predef train --timesteps
@@ -68,7 +69,7 @@ def train_rate(algo: str, out: Path, backend: str = "sb3") -> tuple[float, float
     imports and model construction not)."""
     wall = _predef(["train", "--algo", algo, "--timesteps", str(TRAIN_STEPS[algo]), "--out",
                     str(out), "--no-progress-bar", "--backend", backend])
-    summary = json.loads((out / "train_summary.json").read_text())
+    summary = read_json(out / "train_summary.json")
     return summary["timesteps"] / wall, summary["steps_per_s"]
 
 
@@ -106,7 +107,8 @@ def training_lines(repeats: int, load, machine: str) -> list[str]:
     for i in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             runs.append(one_repeat(Path(tmp), has_sbx))
-        print(f"training repeat {i + 1}/{repeats}: {json.dumps(runs[-1])}; load {load()}", flush=True)
+        print(f"training repeat {i + 1}/{repeats}: {dumps_json(runs[-1], indent=None)}; load {load()}",
+              flush=True)
 
     def col(key: str) -> list[float]:
         return [r[key] for r in runs]

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import math
 import sys
 import time
@@ -54,6 +53,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents.control.backstepping import BacksteppingConfig, PredefinedTimeBackstepping  # noqa: E402
+from agents.outputs import dumps_json, read_json, write_json  # noqa: E402
 from agents.run_config import controller_dict, load_run_config  # noqa: E402
 from predef_env import QuantizedElectromechEnv  # noqa: E402
 
@@ -317,7 +317,7 @@ def run_search(args: argparse.Namespace) -> dict[str, Any]:
     result = {"best": best, "best_score": list(best_sc), "within_structure": within_structure(best),
               "validation": val, "paper_validation": paper_val, "voltage_limits": volt,
               "args": vars(args), "history": history}
-    (out / "result.json").write_text(json.dumps(result, indent=1, default=float) + "\n")
+    write_json(result, out / "result.json", indent=1)
     fh.close()
     return result
 
@@ -397,14 +397,14 @@ def main(argv: list[str] | None = None) -> int:
                    help="no search: write the configs from OUT/result.json")
     args = p.parse_args(argv)
     if args.write_only:
-        res = json.loads((Path(args.out) / "result.json").read_text())
+        res = read_json(Path(args.out) / "result.json")
         args.write_configs = True
     else:
         res = run_search(args)
     if args.write_configs:
         write_configs(res["best"], ROOT / "configs" / "controller" / "tuned.yaml")
         write_run_config(_round(float(res["best"]["predefined_time"])), ROOT / "configs" / "tuned.yaml")
-    print(json.dumps({k: res[k] for k in ("best", "within_structure")}, indent=1, default=float))
+    print(dumps_json({k: res[k] for k in ("best", "within_structure")}, indent=1))
     return 0
 
 

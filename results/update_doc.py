@@ -12,11 +12,12 @@ change; the prose around them is left alone. Numbers are never typed by hand.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import sys
 from pathlib import Path
+
+from agents.outputs import read_json
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCK = re.compile(r"(<!-- (include|montecarlo): ([^>]*?) -->\n)(.*?)(<!-- /generated -->)", re.S)
@@ -32,8 +33,8 @@ def montecarlo_table(folders: list[str]) -> str:
             "T_s median / max [s] | max\\|e\\| t>=T_j median / worst [rad] | wall [s] | verdict |")
     lines = [head, "|" + "---|" * head.count(" | ") + "---|"]
     for folder in folders:
-        s = json.loads((ROOT / folder / "summary.json").read_text())
-        timing = json.loads((ROOT / folder / "timing.json").read_text())
+        s = read_json(ROOT / folder / "summary.json")
+        timing = read_json(ROOT / folder / "timing.json")
         ts = [float(v) for v in s["settling_times"]]
         fin = [v for v in ts if math.isfinite(v)]
         emax = sorted(math.inf if v is None or math.isnan(float(v)) else float(v)

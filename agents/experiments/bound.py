@@ -31,7 +31,6 @@ for the chi_1 part, 1/s for Delta).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -39,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
+from agents.outputs import dumps_json
 from predef_env.config import ConfigError
 
 __all__ = ["delta_terms", "residual_bound", "reaching_time_bound", "theorem1_bound",
@@ -249,5 +249,5 @@ def _add_args(p: argparse.ArgumentParser) -> None:
                   "(JSON)")(_add_args)
 def _run_bound(args: argparse.Namespace) -> int:
     out = bound_for_run(args.config, args.eta_star, args.approx_error, args.measure)
-    print(json.dumps(out, indent=2, default=float))
+    print(dumps_json(out))
     return 0

@@ -64,6 +64,7 @@ from agents.learning._queue import Heartbeat, claim, reap_stale
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, open_storage, open_study
 from agents.learning.config import ALGOS, load_train_config
 from agents.learning.tune import TASK_RUN_CONFIGS, check_hyperparams
+from agents.outputs import write_json
 from agents.paths import CONFIG_DIR, PROJECT_ROOT
 from predef_env.config import ConfigError, load_yaml, reject_unknown
 
@@ -310,9 +311,8 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
             retry(study, study._storage.get_trial(trial._trial_id))
             raise
         row = _row(point, summary, run_dir, trial.number)
-        (run_dir / "sweep_point.json").write_text(json.dumps(
-            {"point": dataclasses.asdict(point), "row": row,
-             "train_command": shlex.join(point.train_command(run_dir))}, indent=2, default=str) + "\n")
+        write_json({"point": dataclasses.asdict(point), "row": row,
+                    "train_command": shlex.join(point.train_command(run_dir))}, run_dir / "sweep_point.json")
         trial.set_user_attr("row", row)
         study.tell(trial, row["last_eval_return"])
         write_results(study, grid.out / "results.csv")

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import json
 import shlex
 import sys
 from collections.abc import Callable, Mapping
@@ -38,6 +37,7 @@ from typing import Any
 from agents.cli import command
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, normalise_url, open_storage, open_study
 from agents.learning.config import ALGOS, DEFAULT_TRAIN_DIR, load_train_config
+from agents.outputs import dumps_json
 from agents.paths import CONFIG_DIR, PROJECT_ROOT
 from predef_env.config import ConfigError, dump_yaml, load_yaml
 
@@ -352,7 +352,7 @@ def _write_tuned_config(study: Any, algo: str, cfg: Mapping[str, Any], run_confi
     where = "" if storage is None else f" --storage {_redacted(storage)}"
     header = (f"# Tuned by predef tune (study {study.study_name}, trial {best.number} of "
               f"{len(study.trials)}, value {best.value:.6g}){where}\n"
-              f"# params: {json.dumps(best.params)}\n")
+              f"# params: {dumps_json(best.params, indent=None)}\n")
     for path in (config_out, out / "best_config.yaml"):
         path.parent.mkdir(parents=True, exist_ok=True)
         dump_yaml(data, path)
@@ -401,5 +401,5 @@ def _run_tune(args: argparse.Namespace) -> int:
                    n_evaluations=args.n_evaluations, seed=args.seed, sampler=args.sampler,
                    pruner=args.pruner, config_out=args.config_out)
     summary["command"] = shlex.join(["predef", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
-    print(json.dumps(summary, indent=2, default=str))
+    print(dumps_json(summary))
     return 0

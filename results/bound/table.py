@@ -6,9 +6,10 @@ Usage (repository root): python results/bound/table.py
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+
+from agents.outputs import read_json
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -31,11 +32,11 @@ def main() -> None:
              "max\\|e\\| t>=T_j [rad], T_s [s] | Monte Carlo (1000 starts): max\\|e\\| t>=T_j "
              "median / worst [rad] | bound holds (x0 run) |", "|---|---|---|---|---|---|---|"]
     for name, config, mc in RUNS:
-        d = json.loads((HERE / f"{name}.json").read_text())
+        d = read_json(HERE / f"{name}.json")
         meas = d["measured"]
         mc_cell = "-"
         if mc is not None and (ROOT / "results/montecarlo" / mc / "summary.json").is_file():
-            s = json.loads((ROOT / "results/montecarlo" / mc / "summary.json").read_text())
+            s = read_json(ROOT / "results/montecarlo" / mc / "summary.json")
             e = sorted(math.inf if v is None or math.isnan(float(v)) else float(v)
                        for v in s["max_abs_error_after_T"])
             mc_cell = f"{_g(e[len(e) // 2])} / {_g(e[-1])}"

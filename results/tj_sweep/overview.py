@@ -6,9 +6,10 @@ Each cell is "settled by T_j / max T_s / median max|e| after T_j" of one T_j of 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+
+from agents.outputs import read_json
 
 HERE = Path(__file__).resolve().parent
 ORDER = ("paper", "dawson1994", "tuned", "tuned_paper_plant")
@@ -25,12 +26,12 @@ def main() -> None:
     folders = sorted((p for p in HERE.iterdir() if (p / "summary.json").is_file()),
                      key=lambda p: (ORDER.index(p.name.split("_dt")[0]), p.name))
     tjs = sorted({r["T_j"] for f in folders
-                  for r in json.loads((f / "summary.json").read_text())["rows"]})
+                  for r in read_json(f / "summary.json")["rows"]})
     head = "| run | dt [s] | hold | n | " + " | ".join(f"T_j = {t:g} s" for t in tjs) + " |"
     lines = ["<!-- python results/tj_sweep/overview.py; cell: settled by T_j / max T_s [s] / "
              "median max|e| after T_j [rad] -->", head, "|" + "---|" * (4 + len(tjs))]
     for f in folders:
-        s = json.loads((f / "summary.json").read_text())
+        s = read_json(f / "summary.json")
         rows = {r["T_j"]: r for r in s["rows"]}
         cells = []
         for t in tjs:
