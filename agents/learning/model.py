@@ -98,12 +98,15 @@ def check_hyperparams(cfg: Mapping[str, Any], residual: bool, backend: str = "sb
     """
     import inspect
 
-    from predef_env.config import check_int, check_positive, reject_unknown
+    from predef_env.config import check_int, check_positive
 
     hp = hyperparams(cfg, residual)
     cls = algo_class(cfg["algo"], backend)
     allowed = (set(inspect.signature(cls.__init__).parameters) - _SET_BY_TRAIN) | _MAKE_MODEL_KEYS
-    reject_unknown(f"hyperparams of {cfg['algo']}", hp, allowed)
+    unknown = sorted(set(hp) - allowed)
+    if unknown:
+        raise ConfigError(f"unknown hyperparameter(s) {unknown} for {ALGOS[cfg['algo']]} "
+                          f"(its arguments: {sorted(allowed - {'policy'})})")
     where = "hyperparams."
     lr = hp.get("learning_rate")
     if lr is not None and not callable(lr) and not isinstance(lr, str):

@@ -218,7 +218,7 @@ def _block_points(block: Mapping[str, Any], grid: Mapping[str, Any], base_dir: P
                      **((block.get("algo_set") or {}).get(algo) or {}),
                      **((block.get("base_set") or {}).get(base) or {})}
         cfg = load_train_config(algo, config_path, overrides)
-        check_hyperparams(algo, cfg, overrides)
+        check_hyperparams(algo, cfg)  # overrides applied by load_train_config
         budgets = ts.get(algo) if isinstance(ts, Mapping) else ts
         for steps, seed in itertools.product(_as_list(budgets, f"{where}: timesteps ({algo})"),
                                              _as_list(block["seed"], f"{where}: seed")):

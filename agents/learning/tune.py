@@ -1,4 +1,4 @@
-"""Hyperparameter tuning with Optuna: ``predef tune``, and the one check of hyperparameter names.
+"""Hyperparameter tuning with Optuna: ``predef tune`` (hyperparameters checked by agents.learning.model).
 
 ``predef tune --algo {ppo,sac,td3} [--residual] [--env ID] --trials N --timesteps T --study NAME
 [--storage URL] --out DIR`` calls :func:`tune`. Every worker that runs the same command on the
@@ -27,7 +27,6 @@ of the same name made for another algorithm, residual flag, task or budget.
 from __future__ import annotations
 
 import argparse
-import inspect
 import shlex
 import sys
 from collections.abc import Callable, Mapping
@@ -143,34 +142,25 @@ PRUNERS: dict[str, Callable[[int], Any]] = {"median": _median, "none": _no_prune
 
 
 # --- checks --------------------------------------------------------------------------------------
-# keys of a config's hyperparams that make_model turns into constructor arguments itself
-_CONFIG_ONLY = {"noise_type", "noise_std"}
 
 
 def check_hyperparams(algo: str, cfg: Mapping[str, Any], extra: Mapping[str, Any] | None = None) -> None:
-    """ConfigError for a hyperparameter the algorithm's SB3 class does not take.
+    """:func:`agents.learning.model.check_hyperparams` of a loaded train config for both agents.
 
-    Checks ``cfg['hyperparams']``, ``cfg['scratch'|'residual']['hyperparams']`` and the dotted
-    keys of ``extra`` under those sections against ``inspect.signature(cls.__init__)``.
-    Builds no environment.
+    ``extra`` (dotted keys such as a search space's ``hyperparams.gamma``) is applied to a copy
+    of ``cfg`` first; then the scratch and the residual agent's hyperparameters are each
+    checked (names against the SB3 class, known ranges). Builds no environment.
     """
-    from agents.learning.model import algo_class
+    import copy
 
-    cls = algo_class(algo)
-    allowed = set(inspect.signature(cls.__init__).parameters) - {"self", "env"} | _CONFIG_ONLY
-    names = set(cfg.get("hyperparams") or {})
-    for section in ("scratch", "residual"):
-        names |= set((cfg.get(section) or {}).get("hyperparams") or {})
-    for dotted in extra or {}:
-        parts = dotted.split(".")
-        if parts[0] == "hyperparams" and len(parts) > 1:
-            names.add(parts[1])
-        elif parts[0] in ("scratch", "residual") and len(parts) > 2 and parts[1] == "hyperparams":
-            names.add(parts[2])
-    unknown = sorted(names - allowed)
-    if unknown:
-        raise ConfigError(f"unknown hyperparameter(s) {unknown} for {ALGOS[algo]} "
-                          f"(its arguments: {sorted(allowed - {'policy'})})")
+    from agents.learning.config import _set_dotted
+    from agents.learning.model import check_hyperparams as check_agent_hyperparams
+
+    cfg = copy.deepcopy({**cfg, "algo": algo})
+    for dotted, value in (extra or {}).items():
+        _set_dotted(cfg, dotted, value)
+    for residual in (False, True):
+        check_agent_hyperparams(cfg, residual)
 
 
 def _positive(name: str, value: int) -> int:
@@ -236,7 +226,7 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
     run_config = task_run_config(env_id) if env_id is not None else None
     overrides = dict(overrides or {})
     cfg = load_train_config(algo, config_path, overrides)
-    check_hyperparams(algo, cfg, overrides)
+    check_hyperparams(algo, cfg)  # overrides applied by load_train_config
     space = SEARCH_SPACES[algo]
     check_hyperparams(algo, cfg, _probe_space(algo, residual))
     out = Path(out)

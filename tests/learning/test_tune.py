@@ -119,3 +119,15 @@ def test_library_tune_refuses_non_positive_counts(tmp_path, trials, timesteps, m
     with pytest.raises(ConfigError, match=f"{message} must be a positive integer"):
         tune("ppo", trials, timesteps, "s", tmp_path / "t")
     assert not (tmp_path / "t").exists()
+
+
+def test_check_hyperparams_is_the_model_check_for_both_agents():
+    from agents.learning.tune import check_hyperparams
+    from predef_env.config import ConfigError
+
+    cfg = load_train_config("ppo")
+    check_hyperparams("ppo", cfg, {"hyperparams.gamma": 0.99})
+    with pytest.raises(ConfigError, match=r"hyperparams\.gamma must lie in \(0, 1\]"):
+        check_hyperparams("ppo", cfg, {"hyperparams.gamma": 1.5})  # a range, not only a name
+    with pytest.raises(ConfigError, match=r"unknown hyperparameter\(s\) \['not_an_arg'\]"):
+        check_hyperparams("ppo", cfg, {"residual.hyperparams.not_an_arg": 1})
