@@ -1,5 +1,8 @@
 """Stable-Baselines3 callbacks of :func:`agents.learning.training.train` (import SB3 and torch).
 
+* :class:`BatchedEvalCallback`: SB3's ``EvalCallback`` whose evaluation steps one episode per
+  row of the evaluation VecEnv with the float64 numpy actor of
+  :func:`agents.learning.loader.deterministic_actor` (same results as ``evaluate_policy``).
 * :class:`ActorFreezeCallback`: the residual actor stays fixed for ``warmup_steps`` while
   the critic learns on the base controller's data.
 * :class:`SaveVecNormalizeOnBest`: the VecNormalize statistics saved beside each new
@@ -10,17 +13,128 @@
 * :class:`ReportToTrial`: each evaluation's mean return reported to an Optuna trial, training
   stopped when the trial is pruned (a child of ``EvalCallback(callback_after_eval=...)``).
 
-Both override only SB3's underscore hooks. This module imports SB3 at the top; the training
+They override only SB3's underscore hooks. This module imports SB3 at the top; the training
 code reaches it lazily (inside :func:`~agents.learning.training.train`), and
 ``agents.learning.ActorFreezeCallback`` resolves through the package's name table.
 """
 
 from __future__ import annotations
 
-import torch
-from stable_baselines3.common.callbacks import BaseCallback
+import os
 
-__all__ = ["ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial", "StopOnPlateau"]
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.vec_env import VecMonitor, is_vecenv_wrapped, sync_envs_normalization
+
+__all__ = ["BatchedEvalCallback", "ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial", "StopOnPlateau"]
+
+
+class BatchedEvalCallback(EvalCallback):
+    """SB3's ``EvalCallback`` with a fast evaluation: all episodes at once, numpy actor.
+
+    With one evaluation episode per row of ``eval_env`` (``n_eval_episodes ==
+    eval_env.num_envs``, as :func:`~agents.learning.training.train` builds it), deterministic
+    actions and an SB3 MLP policy, each evaluation copies the actor's weights once
+    (:func:`~agents.learning.loader.deterministic_actor`, float64) and steps the rows together
+    until each has ended one episode: the episode returns and lengths of ``evaluate_policy``
+    (VecMonitor's ``info["episode"]``, else the summed rewards), in the same order, without
+    its per-step torch ``predict`` (most of an evaluation's time for a few rows). Everything
+    after the episodes is SB3's: ``evaluations.npz`` (timesteps, results, ep_lengths,
+    successes), ``last_mean_reward``, ``best_mean_reward``, ``best_model.zip``,
+    ``callback_on_new_best`` and then ``callback_after_eval`` (its return value stops
+    training). Other cases (sbx models, stochastic evaluation, other episode counts) use
+    SB3's own evaluation.
+    """
+
+    def _on_step(self) -> bool:
+        if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
+            return True
+        actor = self._actor()
+        if actor is None:
+            return super()._on_step()
+        if self.model.get_vec_normalize_env() is not None:
+            sync_envs_normalization(self.training_env, self.eval_env)
+        self._is_success_buffer = []
+        episode_rewards, episode_lengths = self.evaluate(actor)
+        if self.log_path is not None:
+            self.evaluations_timesteps.append(self.num_timesteps)
+            self.evaluations_results.append(episode_rewards)
+            self.evaluations_length.append(episode_lengths)
+            kwargs = {}
+            if self._is_success_buffer:
+                self.evaluations_successes.append(self._is_success_buffer)
+                kwargs = {"successes": self.evaluations_successes}
+            np.savez(self.log_path, timesteps=self.evaluations_timesteps,
+                     results=self.evaluations_results, ep_lengths=self.evaluations_length, **kwargs)
+        mean_reward, mean_length = float(np.mean(episode_rewards)), float(np.mean(episode_lengths))
+        self.last_mean_reward = mean_reward
+        if self.verbose >= 1:
+            print(f"Eval num_timesteps={self.num_timesteps}, episode_reward={mean_reward:.2f} "
+                  f"+/- {np.std(episode_rewards):.2f}")
+        self.logger.record("eval/mean_reward", mean_reward)
+        self.logger.record("eval/mean_ep_length", mean_length)
+        if self._is_success_buffer:
+            self.logger.record("eval/success_rate", float(np.mean(self._is_success_buffer)))
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(self.num_timesteps)
+        continue_training = True
+        if mean_reward > self.best_mean_reward:
+            if self.verbose >= 1:
+                print("New best mean reward!")
+            if self.best_model_save_path is not None:
+                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+            self.best_mean_reward = mean_reward
+            if self.callback_on_new_best is not None:
+                continue_training = self.callback_on_new_best.on_step()
+        if self.callback is not None:
+            continue_training = continue_training and self._on_event()
+        return continue_training
+
+    def _actor(self):
+        """The numpy/float64 actor of the model now, or None where SB3's evaluation applies."""
+        if (not self.deterministic or self.render or self.n_eval_episodes != self.eval_env.num_envs
+                or not isinstance(getattr(self.model, "policy", None), torch.nn.Module)):
+            return None
+        from agents.learning.loader import deterministic_actor
+
+        try:
+            return deterministic_actor(self.model)
+        except AttributeError:  # not a PPO/A2C/SAC/TD3 policy
+            return None
+
+    def evaluate(self, actor) -> tuple[list[float], list[int]]:
+        """One episode per row of ``eval_env`` with ``actor``: (returns, lengths) in the order
+        the episodes end (rows in index order within a step), as ``evaluate_policy``."""
+        env = self.eval_env
+        n = env.num_envs
+        space = env.action_space
+        low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+        squash = bool(getattr(self.model.policy, "squash_output", False))
+        monitored = is_vecenv_wrapped(env, VecMonitor)
+        returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
+        finished = np.zeros(n, dtype=bool)
+        episode_rewards: list[float] = []
+        episode_lengths: list[int] = []
+        obs = env.reset()
+        while not finished.all():
+            a = actor(obs).reshape((n, *space.shape))
+            # policy.predict's map onto the action space: unscale (squashed) or clip
+            a = low + 0.5 * (a + 1.0) * (high - low) if squash else np.clip(a, low, high)
+            obs, rewards, dones, infos = env.step(a)
+            returns += rewards
+            lengths += 1
+            for i in np.flatnonzero(dones & ~finished).tolist():
+                info = infos[i]
+                if info.get("is_success") is not None:
+                    self._is_success_buffer.append(info["is_success"])
+                if monitored and "episode" not in info:  # not a true episode end (as SB3)
+                    continue
+                episode_rewards.append(info["episode"]["r"] if monitored else returns[i])
+                episode_lengths.append(info["episode"]["l"] if monitored else lengths[i])
+                finished[i] = True
+            returns[dones], lengths[dones] = 0.0, 0
+        return episode_rewards, episode_lengths
 
 
 class ActorFreezeCallback(BaseCallback):

@@ -158,16 +158,18 @@ def deterministic_actor(model: Any):
     """The deterministic action of an SB3 PPO/SAC/TD3 model, in float64: features (n, d) -> a (n, 1).
 
     The same modules as ``model.predict(obs, deterministic=True)`` (PPO: the Gaussian's mean;
-    SAC: tanh of it; TD3: the actor, which ends in tanh), copied to float64. Float32 matrix
+    SAC: tanh of it; TD3: the actor, which ends in tanh), in float64. Float32 matrix
     products round differently for a batch than for one row (about 1e-7 here), which the
     action scale (thousands of rad/s^3) would carry into u; in float64 the batched and the
     per-episode evaluation agree to rounding (1e-9), and the actions differ from SB3's float32
     ``predict`` by its own rounding only.
+
+    The weights are copied when this is called (later training does not change the
+    returned function). MLPs of Linear / Tanh / ReLU layers (SB3's ``MlpPolicy``) run as numpy
+    matrix products: for the few rows of an evaluation about 20x faster than a torch call
+    (its per-call overhead, ~0.2 ms, is most of an evaluation step); other modules run
+    through a float64 copy of the torch modules.
     """
-    import copy
-
-    import torch
-
     policy = model.policy
     if hasattr(policy, "action_net"):  # PPO / A2C
         parts, squash = [policy.pi_features_extractor, policy.mlp_extractor.policy_net,
@@ -176,6 +178,62 @@ def deterministic_actor(model: Any):
         parts, squash = [policy.actor.features_extractor, policy.actor.latent_pi, policy.actor.mu], True
     else:  # TD3
         parts, squash = [policy.actor.features_extractor, policy.actor.mu], False
+    layers = _numpy_layers(parts)
+    if layers is None:
+        return _torch_actor(parts, squash)
+    if squash:
+        layers.append(("tanh", None, None))
+
+    def act(features: np.ndarray) -> np.ndarray:
+        h = np.asarray(features, dtype=np.float64)
+        h = h.reshape(h.shape[0], -1)
+        for kind, weight, bias in layers:
+            if kind == "linear":
+                h = h @ weight
+                if bias is not None:
+                    h += bias
+            elif kind == "tanh":
+                h = np.tanh(h)
+            elif kind == "relu":
+                h = np.maximum(h, 0.0)
+        return h
+
+    return act
+
+
+def _numpy_layers(parts: list[Any]) -> list[tuple[str, Any, Any]] | None:
+    """(kind, W^T, b) float64 per layer of ``parts`` (modules run in turn), or None where a
+    module is not a Linear / Tanh / ReLU / Flatten / Identity or a container of them."""
+    import torch
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    plain = {torch.nn.Tanh: "tanh", torch.nn.ReLU: "relu", torch.nn.Flatten: "flatten",
+             torch.nn.Identity: "identity"}
+    layers: list[tuple[str, Any, Any]] = []
+
+    def walk(module: Any) -> bool:
+        if type(module) in (torch.nn.Sequential, FlattenExtractor):
+            return all(walk(m) for m in module.children())
+        if type(module) is torch.nn.Linear:
+            w = module.weight.detach().cpu().double().numpy().T.copy()
+            b = None if module.bias is None else module.bias.detach().cpu().double().numpy().copy()
+            layers.append(("linear", w, b))
+            return True
+        if type(module) in plain:
+            if plain[type(module)] in ("tanh", "relu"):
+                layers.append((plain[type(module)], None, None))
+            return True
+        return False
+
+    return layers if all(walk(m) for m in parts) else None
+
+
+def _torch_actor(parts: list[Any], squash: bool):
+    """``parts`` (then tanh if ``squash``) as a float64 copy of the torch modules."""
+    import copy
+
+    import torch
+
     net = torch.nn.Sequential(*[copy.deepcopy(m) for m in parts]).double().eval()
     if squash:
         net.append(torch.nn.Tanh())

@@ -21,7 +21,8 @@ The per-env stack of the same wrappers (:func:`agents.learning.envs.build_env`:
 ResidualActionWrapper or make_rescaled_env, SelectObservation) gives the same observations,
 rewards and episode ends row by row (tests/learning/test_vector_training.py); it supplies the
 spaces and settings saved in ``resolved_config.yaml``. The EvalCallback's episodes are the
-rows of one more vector env (row i plays held-out seed i at every evaluation). ``--backend
+rows of one more vector env (row i plays held-out seed i at every evaluation), stepped with
+a numpy copy of the actor (:class:`~agents.learning.callbacks.BatchedEvalCallback`). ``--backend
 sbx`` trains sbx-rl's (JAX) PPO/SAC/TD3 on the same stack (optional extra ``sbx``;
 from-scratch agents). Ctrl-C saves the model at that step as the newest checkpoint
 (``checkpoints/rl_model_<steps>_steps.zip`` + VecNormalize statistics and replay buffer),
@@ -133,11 +134,15 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     ``checkpoints/`` (continue it with ``resume``).
     """
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.learning.callbacks import ActorFreezeCallback, SaveVecNormalizeOnBest
+    from agents.learning.callbacks import (
+        ActorFreezeCallback,
+        BatchedEvalCallback,
+        SaveVecNormalizeOnBest,
+    )
     from agents.learning.checkpoints import latest_checkpoint, restore_eval_log, resume_model
     from agents.learning.model import algo_class
     from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
@@ -202,7 +207,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         plateau = StopOnPlateau(int(float(ev["plateau_fraction"]) * timesteps), after=callback_after_eval)
         callback_after_eval = plateau
     callbacks = [
-        EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),
+        BatchedEvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),
                      best_model_save_path=str(out), deterministic=True, verbose=0,
                      callback_on_new_best=SaveVecNormalizeOnBest(
                          str(out / "vecnormalize_best.pkl")),

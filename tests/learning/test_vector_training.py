@@ -4,6 +4,9 @@
   an autoreset; rescaled actions; selected observations);
 * a trained agent evaluated in one vector env (one batched predict per step) gives the rows
   of the per-episode path to 1e-9, and ``evaluate`` needs no run config for a model dir;
+* the EvalCallback's fast evaluation (numpy actor, all episodes at once) gives SB3's
+  ``evaluate_policy`` results to 1e-9 with the same float64 actor, and to float32 rounding
+  with SB3's own ``predict``;
 * Ctrl-C during ``predef train`` saves the last checkpoint and says where;
 * ``--backend sbx`` when sbx-rl (the optional extra ``sbx``) is installed.
 """
@@ -61,6 +64,77 @@ def test_vector_stack_matches_single_env_stack_row_by_row(residual):
             np.testing.assert_allclose(obs[i], o, rtol=1e-6, atol=1e-6)
             assert reward[i] == pytest.approx(r, rel=1e-6, abs=1e-9)
     assert venv.observation_space == singles[0].observation_space
+
+
+# --- the EvalCallback's evaluation = SB3's evaluate_policy ------------------------------------
+def _eval_setup(algo: str, residual: bool):
+    """An untrained model with perturbed weights (actions far from 0) and its evaluation VecEnv
+    (3 rows, held-out seeds, VecNormalize with non-trivial statistics)."""
+    import torch
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.learning.callbacks import BatchedEvalCallback
+    from agents.learning.model import make_model
+    from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
+
+    cfg = load_train_config(algo, overrides={**SHORT, **_tiny(algo)})
+    venv = VecNormalize(build_vec_env(cfg, residual, 2), gamma=0.99)
+    model = make_model(cfg, residual, venv, 0, None, 0)
+    with torch.no_grad():
+        gen = torch.Generator().manual_seed(0)
+        for p in model.policy.parameters():
+            p.add_(0.3 * torch.randn(p.shape, generator=gen))
+    ev = VecNormalize(VecFixedSeeds(build_vec_env(cfg, residual, 3, evaluation=True), [7, 8, 11]),
+                      training=False, norm_reward=False, gamma=0.99)
+    ev.obs_rms.mean = np.linspace(-0.1, 0.1, ev.observation_space.shape[0])
+    ev.obs_rms.var = np.linspace(0.5, 2.0, ev.observation_space.shape[0])
+    callback = BatchedEvalCallback(ev, n_eval_episodes=3, deterministic=True, warn=False)
+    callback.init_callback(model)
+    return model, ev, callback
+
+
+@pytest.mark.parametrize(("algo", "residual"), [("ppo", False), ("ppo", True), ("sac", False),
+                                                ("td3", False)])
+def test_fast_eval_callback_equals_evaluate_policy(algo, residual):
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from agents.learning.loader import _torch_actor, deterministic_actor
+
+    model, ev, callback = _eval_setup(algo, residual)
+    actor = callback._actor()
+    assert actor is not None
+    fast_r, fast_l = callback.evaluate(actor)
+
+    class TorchFloat64:  # SB3's predict with the float64 torch modules
+        def __init__(self):
+            pol = model.policy
+            if hasattr(pol, "action_net"):
+                parts = [pol.pi_features_extractor, pol.mlp_extractor.policy_net, pol.action_net]
+            elif hasattr(pol.actor, "latent_pi"):  # SAC: tanh of the mean
+                parts = [pol.actor.features_extractor, pol.actor.latent_pi, pol.actor.mu]
+            else:
+                parts = [pol.actor.features_extractor, pol.actor.mu]
+            self.act = _torch_actor(parts, squash=algo == "sac")
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            a = self.act(obs)
+            if model.policy.squash_output:
+                return model.policy.unscale_action(a), state
+            return np.clip(a, ev.action_space.low, ev.action_space.high), state
+
+    ref_r, ref_l = evaluate_policy(TorchFloat64(), ev, n_eval_episodes=3, deterministic=True,
+                                   return_episode_rewards=True)
+    assert fast_l == ref_l and len(fast_r) == 3
+    np.testing.assert_allclose(fast_r, ref_r, rtol=1e-9, atol=1e-9)
+    sb3_r, sb3_l = evaluate_policy(model, ev, n_eval_episodes=3, deterministic=True,
+                                   return_episode_rewards=True)  # float32 predict
+    assert fast_l == sb3_l
+    np.testing.assert_allclose(fast_r, sb3_r, rtol=1e-5)
+    assert len(set(np.round(fast_r, 3))) == 3  # three different episodes
+    # the numpy actor is the float64 torch one
+    obs = ev.reset()
+    np.testing.assert_allclose(deterministic_actor(model)(obs), TorchFloat64().act(obs),
+                               rtol=1e-12, atol=1e-12)
 
 
 # --- trained agents: batched evaluation = per-episode evaluation ------------------------------
