@@ -206,7 +206,7 @@ def check_state(x0: Any, name: str, bound: Sequence[float]) -> list[float]:
     outside = np.abs(x0) > np.asarray(bound)
     if outside.any():
         i = int(np.argmax(outside))
-        raise ConfigError(f"{name}[{i}] = {x0[i]!r} lies outside the observation bounds "
+        raise ConfigError(f"{name}[{i}] = {float(x0[i])!r} lies outside the observation bounds "
                           f"(|x{i + 1}| <= divergence_bound[{i}] = {bound[i]:g})")
     return x0.tolist()
 

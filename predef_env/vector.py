@@ -225,13 +225,16 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         return self._obs.copy(), with_masks(scatter_rows(info, idx, n), mask)
 
     def _x0_rows(self, x0: Any, idx: np.ndarray) -> list[Any]:
-        """options['x0'] per row of idx, checked as the single env checks it."""
-        arr = np.asarray(x0, dtype=float)
-        if arr.shape not in ((self.order,), (self.num_envs, self.order)):
+        """options['x0'] per row of idx, checked by the single env's check (env_config.check_state)."""
+        try:
+            arr = np.asarray(x0, dtype=float)
+        except (TypeError, ValueError):  # not numbers, or ragged: the single env's message
+            arr = None
+        if arr is None or arr.ndim <= 1:
+            return [self._env.check_x0(x0, "options['x0']")] * len(idx)
+        if arr.shape != (self.num_envs, self.order):
             raise ConfigError(f"options['x0'] must have shape ({self.order},) or "
                               f"({self.num_envs}, {self.order}), got {arr.shape}")
-        if arr.ndim == 1:
-            return [self._env.check_x0(arr, "options['x0']")] * len(idx)
         return [self._env.check_x0(arr[i], f"options['x0'][{i}]") for i in idx.tolist()]
 
     def _reset_rows(self, idx: np.ndarray, seeds: Sequence[int | None] | None,

@@ -578,3 +578,24 @@ def test_robust_id_matches_single_envs_with_resets(seeds):
             assert info["e"][i] == pytest.approx(inf["e"], rel=1e-9, abs=1e-9)
         done = term | trunc
     assert resets >= 2 * n and kinds == {"sine", "multisine", "step"}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_reset_x0_is_checked_against_the_observation_bounds_as_in_the_single_env(backend):
+    vec = QuantizedElectromechVectorEnv(2, backend=backend)
+    single = QuantizedElectromechEnv()
+    row_cases = (([[0.0, 0.0, 0.0], [0.0, 1e9, 0.0]], r"options\['x0'\]\[1\]\[1\] = 1000000000.0 lies"),
+                 ([[0.0, 0.0, 0.0], [0.0, np.nan, 0.0]], r"options\['x0'\]\[1\] must be finite"))
+    shared_cases = (([1e9, 0.0, 0.0], r"options\['x0'\]\[0\] = 1000000000.0 lies outside the observation"),
+                    ("abc", r"options\['x0'\] must be 3 numbers"),
+                    ([[1.0, 2.0], [3.0]], r"options\['x0'\] must be 3 numbers"),
+                    ({"a": 1}, r"options\['x0'\] must be 3 numbers"))
+    for x0, message in row_cases + shared_cases:
+        with pytest.raises(ConfigError, match=message):
+            vec.reset(options={"x0": x0})
+    for x0, message in shared_cases:  # the same check, so the same message
+        with pytest.raises(ConfigError, match=message):
+            single.reset(options={"x0": x0})
+    with pytest.raises(ConfigError, match=r"x0\[0\] = 1000000000.0 lies outside"):
+        QuantizedElectromechVectorEnv(2, backend=backend, x0=[1e9, 0.0, 0.0])
+    vec.reset(options={"x0": [[0.1, 0.0, 0.0], [100.0, 0.0, 0.0]]})  # on the bound: allowed
