@@ -105,9 +105,9 @@ def eval_commands(policy: str, cfg: str, out: Path) -> list[list[str]]:
     rel = str(out.relative_to(ROOT))
     return [
         ["predef", "evaluate", "--policy", policy, "--config", cfg, "--episodes", str(EVAL_EPISODES),
-         "--seed", "0", "--out", f"{rel}/eval"],
+         "--seed", "0", "--out", f"{rel}/eval", "--overwrite"],
         ["predef", "montecarlo", "--policy", policy, "--config", cfg, "--n", str(MC_N), "--seed", "0",
-         "--out", f"{rel}/mc", "--no-plots"],
+         "--out", f"{rel}/mc", "--no-plots", "--overwrite"],
     ]
 
 
@@ -121,12 +121,14 @@ def evaluate_one(policy: str, cfg: str, out: Path) -> int:
     for cmd in eval_commands(policy, cfg, out):
         with (RUNS / "commands.log").open("a") as fh:
             fh.write(shlex.join(cmd) + "\n")
-    t0 = time.time()
+    t0 = time.time()  # a folder without its summary.json is unfinished: replaced (--overwrite)
     if not (out / "eval" / "summary.json").is_file():
-        evaluate(policy, ROOT / cfg, episodes=EVAL_EPISODES, seed=0, out=ROOT / rel / "eval")
+        evaluate(policy, ROOT / cfg, episodes=EVAL_EPISODES, seed=0, out=ROOT / rel / "eval",
+                 overwrite=True)
     t1 = time.time()
     if not (out / "mc" / "summary.json").is_file():
-        montecarlo(ROOT / cfg, n=MC_N, seed=0, out=ROOT / rel / "mc", policy_spec=policy, plots=False)
+        montecarlo(ROOT / cfg, n=MC_N, seed=0, out=ROOT / rel / "mc", policy_spec=policy, plots=False,
+                   overwrite=True)
     t2 = time.time()
     print(f"[{time.strftime('%H:%M:%S')}] evaluated {rel}: evaluate {t1 - t0:.0f} s, "
           f"montecarlo {t2 - t1:.0f} s", flush=True)

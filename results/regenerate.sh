@@ -15,16 +15,16 @@ DAWSON_POL=(analytic "${TUNED[@]}" classical=configs/controller/classical.yaml
 for w in $what; do
   case $w in
   compare)
-    predef compare --config configs/paper.yaml --policies "${PAPER_POL[@]}" --episodes 20 --seed 0 --out results/compare/paper
-    predef compare --config configs/paper.yaml --policies "${PAPER_POL[@]}" --episodes 1 --fixed-x0 --out results/compare/paper_x0
-    predef compare --config configs/dawson1994.yaml --policies "${DAWSON_POL[@]}" --episodes 20 --seed 0 --out results/compare/dawson1994
-    predef compare --config configs/dawson1994.yaml --policies "${DAWSON_POL[@]}" --episodes 1 --fixed-x0 --out results/compare/dawson1994_x0
+    predef compare --config configs/paper.yaml --policies "${PAPER_POL[@]}" --episodes 20 --seed 0 --out results/compare/paper --overwrite
+    predef compare --config configs/paper.yaml --policies "${PAPER_POL[@]}" --episodes 1 --fixed-x0 --out results/compare/paper_x0 --overwrite
+    predef compare --config configs/dawson1994.yaml --policies "${DAWSON_POL[@]}" --episodes 20 --seed 0 --out results/compare/dawson1994 --overwrite
+    predef compare --config configs/dawson1994.yaml --policies "${DAWSON_POL[@]}" --episodes 1 --fixed-x0 --out results/compare/dawson1994_x0 --overwrite
     ;;
   montecarlo)
-    predef montecarlo --config configs/paper.yaml --n 1000 --seed 0 --out results/montecarlo/paper
-    predef montecarlo --config configs/dawson1994.yaml --n 1000 --seed 0 --out results/montecarlo/dawson1994
-    [[ -f configs/tuned.yaml ]] && predef montecarlo --config configs/tuned.yaml --n 1000 --seed 0 --out results/montecarlo/tuned
-    predef montecarlo --config configs/dawson1994.yaml --policy oracle=configs/controller/oracle.yaml --n 1000 --seed 0 --out results/montecarlo/dawson1994_oracle
+    predef montecarlo --config configs/paper.yaml --n 1000 --seed 0 --out results/montecarlo/paper --overwrite
+    predef montecarlo --config configs/dawson1994.yaml --n 1000 --seed 0 --out results/montecarlo/dawson1994 --overwrite
+    [[ -f configs/tuned.yaml ]] && predef montecarlo --config configs/tuned.yaml --n 1000 --seed 0 --out results/montecarlo/tuned --overwrite
+    predef montecarlo --config configs/dawson1994.yaml --policy oracle=configs/controller/oracle.yaml --n 1000 --seed 0 --out results/montecarlo/dawson1994_oracle --overwrite
     ;;
   robustness)
     python benchmarks/robustness.py --config configs/dawson1994.yaml --policies "${DAWSON_POL[@]}" --episodes 10 --seed 0 --out results/robustness/dawson1994

@@ -16,12 +16,12 @@ declare -A CONFIGS=(
 for name in paper dawson1994 tuned tuned_paper_plant; do
   for hold in p pT; do
     predef sweep-tj --config "${CONFIGS[$name]}" --tj $TJ --hold $hold --n 200 --seed 0 \
-      --out results/tj_sweep/${name}_dt0.01_hold${hold}
+      --out results/tj_sweep/${name}_dt0.01_hold${hold} --overwrite
     predef sweep-tj --config "${CONFIGS[$name]}" --tj $TJ --hold $hold --n 32 --seed 0 \
-      --dt 1e-3 --t-final-after 10 --out results/tj_sweep/${name}_dt1e-3_hold${hold}
+      --dt 1e-3 --t-final-after 10 --out results/tj_sweep/${name}_dt1e-3_hold${hold} --overwrite
   done
 done
 # below the natural settling time of the tuned set (p T_j held: T_j >= 0.097 s keeps p < 0.5)
 predef sweep-tj --config configs/tuned.yaml --tj 0.1 0.2 0.3 --hold pT --n 200 --seed 0 \
-  --out results/tj_sweep/tuned_dt0.01_holdpT_short
+  --out results/tj_sweep/tuned_dt0.01_holdpT_short --overwrite
 python results/tj_sweep/overview.py
