@@ -9,6 +9,7 @@ out. :func:`agents.policy.load_policy` calls it for a directory spec.
 
 from __future__ import annotations
 
+import functools
 import pickle
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,7 +24,8 @@ from agents.paths import CONFIG_DIR
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
 
-__all__ = ["LearnedPolicy", "load_policy_dir", "model_run_config", "deterministic_actor"]
+__all__ = ["LearnedPolicy", "load_policy_dir", "model_run_config", "deterministic_actor",
+           "saved_actor"]
 
 
 class LearnedPolicy:
@@ -38,15 +40,17 @@ class LearnedPolicy:
     """
 
     def __init__(self, model: Any, vecnormalize: Any, resolved: Mapping[str, Any],
-                 base_policy: Any = None):
-        self.model = model
+                 base_policy: Any = None, actor: Any = None):
+        self._model = model
         self.vecnormalize = vecnormalize
         self.resolved = dict(resolved)
         self.base_policy = base_policy
         self.residual = bool(resolved["residual_agent"])
         self.keep = np.asarray(resolved["feature_indices"], dtype=np.int64)
         self.obs_dim = int(resolved["obs_dim"])
-        self._actor = deterministic_actor(model) if resolved.get("backend", "sb3") == "sb3" else None
+        if actor is None and resolved.get("backend", "sb3") == "sb3":
+            actor = deterministic_actor(self.model)
+        self._actor = actor
         if self.residual:
             r = resolved["residual_resolved"]
             self.scale = float(r["scale"])
@@ -56,6 +60,14 @@ class LearnedPolicy:
         else:
             self.u_limit = float(resolved["u_limit_resolved"])
             self._to_u = rescale_map(self.u_limit)
+
+    @property
+    def model(self) -> Any:
+        """The SB3 (or sbx) model; loaded on first use where :func:`load_policy_dir` gave a
+        loader (deterministic actions need only the actor's weights)."""
+        if isinstance(self._model, functools.partial):
+            self._model = self._model()
+        return self._model
 
     @property
     def eta_hat(self) -> np.ndarray:
@@ -139,7 +151,10 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
 
         torch.set_num_threads(int(resolved.get("torch_threads", 1)))
     cls = algo_class(resolved["algo"], backend)
-    model = cls.load(model_file, **({"device": "cpu"} if backend == "sb3" else {}))
+    model = functools.partial(cls.load, model_file, **({"device": "cpu"} if backend == "sb3" else {}))
+    actor = saved_actor(model_file) if backend == "sb3" else None
+    if actor is None:
+        model = model()
     vecnormalize = None
     if vn_file.is_file():
         with vn_file.open("rb") as fh:
@@ -151,7 +166,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
         if env is None:
             env = make_env(run, **eval_env_settings(resolved))
         base_policy = make_controller(run, env.unwrapped if hasattr(env, "unwrapped") else env)
-    return LearnedPolicy(model, vecnormalize, resolved, base_policy)
+    return LearnedPolicy(model, vecnormalize, resolved, base_policy, actor)
 
 
 def deterministic_actor(model: Any):
@@ -183,6 +198,11 @@ def deterministic_actor(model: Any):
         return _torch_actor(parts, squash)
     if squash:
         layers.append(("tanh", None, None))
+    return _numpy_actor(layers)
+
+
+def _numpy_actor(layers: list[tuple[str, Any, Any]]):
+    """features (n, d) -> a (n, k): ``layers`` ((kind, W^T, b), float64) applied in turn."""
 
     def act(features: np.ndarray) -> np.ndarray:
         h = np.asarray(features, dtype=np.float64)
@@ -199,6 +219,69 @@ def deterministic_actor(model: Any):
         return h
 
     return act
+
+
+def saved_actor(model_file: str | Path):
+    """:func:`deterministic_actor` of a saved SB3 MLP model, from its weights alone, or None.
+
+    Reads ``model.zip``'s policy weights (SB3's ``load_from_zip_file``) without building the
+    model: building it builds its optimiser, whose first call imports ``torch._dynamo``
+    (seconds of start-up that inference does not need). The MLP (``MlpPolicy``: PPO's
+    ``mlp_extractor.policy_net`` then ``action_net``, SAC's ``actor.latent_pi`` then
+    ``actor.mu`` then tanh, TD3's ``actor.mu``) is rebuilt from the Linear layers' weights
+    and the saved ``activation_fn`` (after every layer but the last, as SB3's
+    ``create_mlp``). None (the caller loads the model) for anything else: another features
+    extractor, gSDE, an activation other than tanh / ReLU.
+    """
+    import inspect
+
+    import torch
+    from stable_baselines3.common.save_util import load_from_zip_file
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    data, params, _ = load_from_zip_file(model_file, device="cpu", print_system_info=False)
+    kwargs = data.get("policy_kwargs") or {}
+    cls = data.get("policy_class")
+    if params is None or cls is None or data.get("use_sde") or kwargs.get("use_sde"):
+        return None
+    defaults = inspect.signature(cls.__init__).parameters
+    extractor = kwargs.get("features_extractor_class", defaults["features_extractor_class"].default
+                           if "features_extractor_class" in defaults else None)
+    activation = kwargs.get("activation_fn", defaults["activation_fn"].default
+                            if "activation_fn" in defaults else None)
+    kinds = {torch.nn.Tanh: "tanh", torch.nn.ReLU: "relu"}
+    if extractor is not FlattenExtractor or activation not in kinds:
+        return None
+    weights = params["policy"]
+    if "action_net.weight" in weights:  # PPO / A2C
+        prefixes, squash = ["mlp_extractor.policy_net.", "action_net."], False
+    elif "actor.latent_pi.0.weight" in weights:  # SAC
+        prefixes, squash = ["actor.latent_pi.", "actor.mu."], True
+    elif "actor.mu.0.weight" in weights:  # TD3: mu ends in tanh (no weights)
+        prefixes, squash = ["actor.mu."], True
+    else:
+        return None
+    linears = []
+    for prefix in prefixes:
+        if prefix + "weight" in weights:  # one Linear
+            stems = [prefix]
+        else:  # a Sequential: its Linear layers in index order
+            stems = [f"{prefix}{i}." for i in sorted(
+                {int(k[len(prefix):].split(".")[0]) for k in weights
+                 if k.startswith(prefix) and k.endswith(".weight")})]
+        for stem in stems:
+            w, b = weights[stem + "weight"], weights.get(stem + "bias")
+            if w.ndim != 2 or (linears and linears[-1][0].shape[1] != w.shape[1]):
+                return None  # not a chain of Linear layers (e.g. a norm layer)
+            linears.append((w.double().numpy().T.copy(), None if b is None else b.double().numpy().copy()))
+    layers: list[tuple[str, Any, Any]] = []
+    for i, (w, b) in enumerate(linears):
+        layers.append(("linear", w, b))
+        if i < len(linears) - 1:
+            layers.append((kinds[activation], None, None))
+    if squash:
+        layers.append(("tanh", None, None))
+    return _numpy_actor(layers)
 
 
 def _numpy_layers(parts: list[Any]) -> list[tuple[str, Any, Any]] | None:

@@ -137,6 +137,21 @@ def test_fast_eval_callback_equals_evaluate_policy(algo, residual):
                                rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize(("algo", "residual"), [("ppo", False), ("ppo", True), ("sac", False),
+                                                ("td3", True)])
+def test_saved_actor_is_the_models_actor(algo, residual, tmp_path):
+    """The actor rebuilt from model.zip's weights (load_policy_dir: no model, no optimiser)
+    gives the model's deterministic actions exactly."""
+    from agents.learning.loader import deterministic_actor, saved_actor
+
+    model, ev, _ = _eval_setup(algo, residual)
+    model.save(tmp_path / "model.zip")
+    obs = np.random.default_rng(1).normal(size=(7, ev.observation_space.shape[0])).astype(np.float32)
+    actor = saved_actor(tmp_path / "model.zip")
+    assert actor is not None
+    np.testing.assert_array_equal(actor(obs), deterministic_actor(model)(obs))
+
+
 # --- trained agents: batched evaluation = per-episode evaluation ------------------------------
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
@@ -175,6 +190,15 @@ def test_batched_evaluation_equals_per_episode(trained, algo):
     _, batched, _ = evaluate_episodes(str(trained[algo]), run, 6, 3, False, path, False, True)
     _assert_rows_equal(per_episode, batched)
     assert len({r["seed"] for r in batched}) == 6
+    # the model itself is loaded only for stochastic actions
+    from agents.learning.loader import load_policy_dir
+
+    policy = load_policy_dir(trained[algo])
+    obs = np.zeros((2, policy.obs_dim), dtype=np.float32)
+    det, _ = policy.predict(obs)
+    assert not hasattr(policy._model, "predict")
+    sto, _ = policy.predict(obs, deterministic=False)
+    assert hasattr(policy._model, "predict") and sto.shape == det.shape == (2, 1)
 
 
 @pytest.mark.slow
