@@ -19,8 +19,8 @@ from typing import Any
 
 from agents.control.kinds import build_controller
 from agents.control.task_adapter import adapt_to_env
-from predef_env import QuantizedElectromechEnv
 from agents.paths import portable_path, resolve_config
+from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, check_positive, from_dict, load_yaml
 from predef_env.env_config import check_horizon
 

@@ -65,7 +65,7 @@ def _drive_past_current_limit(mode: str):
     env = QuantizedElectromechEnv(**{**RL, "constraint_mode": mode})
     env.reset(seed=0, options={"x0": [0.0, 20.0, 0.0]})
     rows = []
-    for k in range(50):
+    for _ in range(50):
         _, r, term, trunc, info = env.step(np.array([-1.0], np.float32))
         rows.append((r, term, info))
         if term or trunc:
@@ -104,7 +104,7 @@ def test_vector_env_terminates_the_same_rows(backend):
     singles = []
     for i in range(n):
         env.reset(seed=i, options={"x0": x0[i]})
-        for k in range(30):
+        for k in range(30):  # noqa: B007  (k, the last step, is read after the loop)
             _, r, term, _, info = env.step(actions[i])
             if term:
                 break

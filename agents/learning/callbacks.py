@@ -25,9 +25,14 @@ import os
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-from stable_baselines3.common.vec_env import VecMonitor, is_vecenv_wrapped, sync_envs_normalization
+from stable_baselines3.common.vec_env import (
+    VecMonitor,
+    is_vecenv_wrapped,
+    sync_envs_normalization,
+)
 
-__all__ = ["BatchedEvalCallback", "ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial", "StopOnPlateau"]
+__all__ = ["BatchedEvalCallback", "ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial",
+           "StopOnPlateau"]
 
 
 class BatchedEvalCallback(EvalCallback):
