@@ -83,7 +83,7 @@ def _eval_setup(algo: str, residual: bool):
     with torch.no_grad():
         gen = torch.Generator().manual_seed(0)
         for p in model.policy.parameters():
-            p.add_(0.3 * torch.randn(p.shape, generator=gen))
+            p.add_(0.05 * torch.randn(p.shape, generator=gen))
     ev = VecNormalize(VecFixedSeeds(build_vec_env(cfg, residual, 3, evaluation=True), [7, 8, 11]),
                       training=False, norm_reward=False, gamma=0.99)
     ev.obs_rms.mean = np.linspace(-0.1, 0.1, ev.observation_space.shape[0])
