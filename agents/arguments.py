@@ -59,57 +59,33 @@ def finite_int(text: str) -> int:
     return _int(text, "an integer")
 
 
-def positive_int(text: str) -> int:
-    """An integer >= 1."""
-    v = _int(text, "an integer >= 1")
-    if v < 1:
-        _fail(f"must be an integer >= 1, got {text!r}")
-    return v
-
-
-def nonnegative_int(text: str) -> int:
-    """An integer >= 0."""
-    v = _int(text, "an integer >= 0")
-    if v < 0:
-        _fail(f"must be an integer >= 0, got {text!r}")
-    return v
-
-
-def seed_int(text: str) -> int:
-    """A seed: an integer in [0, 2**32) (numpy's SeedSequence and SB3 take these)."""
-    v = _int(text, "an integer seed in [0, 2**32)")
-    if not 0 <= v < 2**32:
-        _fail(f"must be an integer seed in [0, 2**32), got {text!r}")
-    return v
-
-
 def finite_float(text: str) -> float:
     """Any finite number."""
     return _float(text, "a number")
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0."""
-    v = _float(text, "a number > 0")
-    if not v > 0:
-        _fail(f"must be a number > 0, got {text!r}")
-    return v
+def _bounded(name: str, parse: Callable[[str, str], Any], what: str,
+             ok: Callable[[Any], bool]) -> Callable[[str], Any]:
+    """The argparse type ``name``: ``parse(text)`` that must satisfy ``ok``, else "must be ``what``"."""
+
+    def check(text: str) -> Any:
+        v = parse(text, what)
+        if not ok(v):
+            _fail(f"must be {what}, got {text!r}")
+        return v
+
+    check.__name__ = check.__qualname__ = name
+    check.__doc__ = what[0].upper() + what[1:] + "."
+    return check
 
 
-def nonnegative_float(text: str) -> float:
-    """A finite number >= 0."""
-    v = _float(text, "a number >= 0")
-    if v < 0:
-        _fail(f"must be a number >= 0, got {text!r}")
-    return v
-
-
-def fraction(text: str) -> float:
-    """A number in [0, 1]."""
-    v = _float(text, "a number in [0, 1]")
-    if not 0.0 <= v <= 1.0:
-        _fail(f"must be a number in [0, 1], got {text!r}")
-    return v
+positive_int = _bounded("positive_int", _int, "an integer >= 1", lambda v: v >= 1)
+nonnegative_int = _bounded("nonnegative_int", _int, "an integer >= 0", lambda v: v >= 0)
+# numpy's SeedSequence and SB3 take seeds in [0, 2**32)
+seed_int = _bounded("seed_int", _int, "an integer seed in [0, 2**32)", lambda v: 0 <= v < 2**32)
+positive_float = _bounded("positive_float", _float, "a number > 0", lambda v: v > 0)
+nonnegative_float = _bounded("nonnegative_float", _float, "a number >= 0", lambda v: v >= 0)
+fraction = _bounded("fraction", _float, "a number in [0, 1]", lambda v: 0.0 <= v <= 1.0)
 
 
 def existing_file(text: str) -> str:
@@ -142,29 +118,25 @@ def run_config_arg(text: str) -> str:
     return _config(text, load)
 
 
-def controller_config_arg(text: str) -> str:
-    """A controller config (path or shipped name): found and parsed (built with the env)."""
+def _yaml_config_arg(kind: str, doc: str) -> Callable[[str], str]:
+    """The argparse type of a ``kind`` config (path or shipped name): found and parsed."""
 
-    def load(t: str) -> None:
+    def check(text: str) -> str:
         from agents.paths import resolve_config
         from predef_env.config import load_yaml
 
-        load_yaml(resolve_config(t, "controller", what="controller config"))
+        return _config(text, lambda t: load_yaml(resolve_config(t, kind, what=f"{kind} config")))
 
-    return _config(text, load)
+    check.__name__ = check.__qualname__ = f"{kind}_config_arg"
+    check.__doc__ = doc
+    return check
 
 
-def train_config_arg(text: str) -> str:
-    """A train config YAML (path or shipped name): found and parsed (keys are checked with
-    the algorithm, before training)."""
-
-    def load(t: str) -> None:
-        from agents.paths import resolve_config
-        from predef_env.config import load_yaml
-
-        load_yaml(resolve_config(t, "train", what="train config"))
-
-    return _config(text, load)
+controller_config_arg = _yaml_config_arg(
+    "controller", "A controller config (path or shipped name): found and parsed (built with the env).")
+train_config_arg = _yaml_config_arg(
+    "train", "A train config YAML (path or shipped name): found and parsed (keys are checked with "
+    "the algorithm, before training).")
 
 
 DEST_TYPES: dict[str, Callable[[str], Any]] = {
