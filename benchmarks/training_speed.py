@@ -12,6 +12,8 @@ Each repeat measures, in this process and one after the other:
   configs/train/A.yaml: vector env, EvalCallback, checkpoints, saving), timed as a whole
   subprocess (interpreter start, imports, model construction, evaluations included):
   T / wall-clock; and with ``--backend sbx``;
+* one in-training evaluation of the PPO run's eval env (3 rows x 4000 steps) by SB3's
+  ``evaluate_policy`` and by ``BatchedEvalCallback`` (:func:`evaluation_times`);
 * ``predef evaluate --policy TMP/ppo --episodes 20 --out TMP/eval`` (no --config: the model
   directory's own evaluation settings, 4000-step episodes, batched), wall clock.
 
@@ -73,6 +75,32 @@ def train_rate(algo: str, out: Path, backend: str = "sb3") -> tuple[float, float
     return summary["timesteps"] / wall, summary["steps_per_s"]
 
 
+def evaluation_times() -> tuple[float, float]:
+    """Wall clock (s) of one in-training evaluation of ``predef train --algo ppo`` (its eval
+    env: 3 rows x 4000 steps, VecNormalize): SB3's ``evaluate_policy`` (a torch ``predict``
+    per step) and :class:`agents.learning.callbacks.BatchedEvalCallback`'s (numpy actor)."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.learning.callbacks import BatchedEvalCallback
+    from agents.learning.config import load_train_config
+    from agents.learning.model import make_model
+    from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
+
+    cfg = load_train_config("ppo", overrides={"n_envs": 4, "hyperparams.batch_size": 256})
+    model = make_model(cfg, False, VecNormalize(build_vec_env(cfg, False, 4)), 0, None, 0)
+    n = int(cfg["eval"]["n_episodes"])
+    ev = VecNormalize(VecFixedSeeds(build_vec_env(cfg, False, n, evaluation=True),
+                                    [100_000 + i for i in range(n)]), training=False, norm_reward=False)
+    callback = BatchedEvalCallback(ev, n_eval_episodes=n, warn=False)
+    callback.init_callback(model)
+    t0 = time.perf_counter()
+    evaluate_policy(model, ev, n_eval_episodes=n, deterministic=True)
+    t1 = time.perf_counter()
+    callback.evaluate(callback._actor())
+    return t1 - t0, time.perf_counter() - t1
+
+
 def one_repeat(tmp: Path, sbx: bool) -> dict[str, float]:
     import torch
 
@@ -85,6 +113,7 @@ def one_repeat(tmp: Path, sbx: bool) -> dict[str, float]:
         r[f"predef {algo}"], r[f"learn {algo}"] = train_rate(algo, tmp / algo)
         if sbx:
             r[f"predef sbx {algo}"], r[f"learn sbx {algo}"] = train_rate(algo, tmp / f"{algo}_sbx", "sbx")
+    r["eval sb3 s"], r["eval batched s"] = evaluation_times()
     r["evaluate s"] = _predef(["evaluate", "--policy", str(tmp / "ppo"), "--episodes",
                                str(EVAL_EPISODES), "--out", str(tmp / "eval")])
     return r
@@ -139,6 +168,9 @@ def training_lines(repeats: int, load, machine: str) -> list[str]:
         med = statistics.median(ratio)
         cells.append(f">= {target:g}x: {'met' if med >= target else 'NOT met'} (median)")
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", f"One in-training evaluation of `predef train --algo ppo` (3 rows x 4000 steps): "
+              f"SB3's `evaluate_policy` {_stat(col('eval sb3 s'), '.2f')} s, `BatchedEvalCallback` "
+              f"(numpy actor) {_stat(col('eval batched s'), '.2f')} s."]
     ev = col("evaluate s")
     lines += ["", f"`predef evaluate --policy RUN/ppo --episodes {EVAL_EPISODES}` (4000-step episodes, "
               f"one vector env, whole command): {_stat(ev, '.1f')} s (target <= 10 s: "
@@ -165,16 +197,22 @@ speed: PPO 64 envs x 64 steps = 4096 samples per update, minibatches of 1024 for
 with 2 gradient steps per vector step (update-to-data ratio 0.5 instead of 1) and [64, 64]
 networks (SB3's default is [256, 256]). Whether these settings learn as well as the old ones
 is for the learned-vs-analytic campaign to show; the speed is measured here. The
-EvalCallback runs its episodes as rows of one vector env (3 rows x 4000 steps per
-evaluation); at PPO's rate an evaluation costs about as much as 20 000 training steps, so
-PPO evaluates every 20 000 steps (was 10 000). "Whole command" includes the interpreter
-start, the torch/SB3 imports (torch's optimiser pulls in torch._dynamo, seconds here) and
-the evaluations, which is why it is below the learn()-alone figure at these budgets.
+EvalCallback (`BatchedEvalCallback`, agents/learning/callbacks.py) runs its episodes as rows
+of one vector env (3 rows x 4000 steps per evaluation) with a numpy float64 copy of the
+actor, made once per evaluation (SB3's `evaluate_policy` spent most of an evaluation in its
+per-step torch `predict`; both timed below); what is left is the environment at 3 rows and
+the wrapper stack, so PPO still evaluates every 20 000 steps. "Whole command" includes the
+interpreter start, the torch/SB3 imports and torch._dynamo, which torch's optimiser imports
+on first use (`Optimizer.add_param_group` and `step` are wrapped by `torch._disable_dynamo`;
+seconds here, and no clean way around it for training), and the evaluations: that is why
+it is below the learn()-alone figure at these budgets. `predef evaluate` does not build the
+SB3 model (nor its optimiser, so no torch._dynamo): the deterministic actor is rebuilt from
+`model.zip`'s weights (`agents.learning.loader.saved_actor`).
 
 The machine (2 cores) was shared with other helpers' test runs, tuning and benchmarks
-during the run (load averages below, far above 2): every rate is several times lower than
-on a quiet machine, and the ratios, which divide by a baseline measured in the same repeat,
-move by tens of percent between repeats.
+during the run (load averages below; above 2, processes wait for a core): rates are lower
+than on a quiet machine, and the ratios, which divide by a baseline measured in the same
+repeat, move by tens of percent between repeats.
 
 """
 
