@@ -51,6 +51,8 @@ EPISODES, MC_STARTS, SEED = 20, 1000, 0
 MARK_BEGIN, MARK_END = "<!-- predef report: begin -->", "<!-- predef report: end -->"
 MAX_ERROR_TARGET = 0.01  # rad, issue 12 item 5
 PROFILE_TAUS = np.linspace(0.0, 110.0, 111)
+FULL_EPISODE_S = 40.0  # the RL ids' episode length
+IAE_CAP = FULL_EPISODE_S * math.pi  # rad s: what an episode ended early (limit, divergence) counts
 
 
 @dataclasses.dataclass
@@ -212,8 +214,9 @@ class Row:
 
     def matrix(self, key: str) -> np.ndarray:
         m = np.stack([e["episodes"][key] for e in self.evals])
-        if key == "iae":  # an episode that diverged: the cap (40 s at pi rad)
-            m = np.where(np.isfinite(m), m, 40.0 * math.pi)
+        if key == "iae":  # an episode that diverged or was ended by a limit: the cap, 40 s at pi rad
+            full = np.stack([e["episodes"]["duration"] for e in self.evals]) >= FULL_EPISODE_S - 1e-9
+            m = np.where(np.isfinite(m) & full, m, IAE_CAP)
         return m
 
     def settled(self) -> np.ndarray:
@@ -224,7 +227,7 @@ class Row:
                          for e in self.evals))
 
     def ended_early(self) -> int:
-        return int(sum(np.sum(e["episodes"]["duration"] < 40.0 - 1e-9) for e in self.evals))
+        return int(sum(np.sum(e["episodes"]["duration"] < FULL_EPISODE_S - 1e-9) for e in self.evals))
 
 
 def _rows(runs: list[PolicyRun], compute: bool) -> list[Row]:
@@ -262,7 +265,7 @@ def _order(rows: list[Row]) -> list[Row]:
 
 
 def _fmt(x: float) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:.3g}"
+    return "-" if x is None or math.isnan(x) else f"{x:.3g}"
 
 
 def _table(rows: list[Row], st: dict, task: str) -> list[str]:
@@ -276,7 +279,7 @@ def _table(rows: list[Row], st: dict, task: str) -> list[str]:
         s = st[(task, r.agent)]
         if r.learned:
             steps = sorted({x.timesteps or 0 for x in r.runs})
-            stops = sorted({x.stopped_by or "?" for x in r.runs})
+            stops = sorted({x.stopped_by or "-" for x in r.runs})
             budgets = sorted({x.budget or 0 for x in r.runs})
             budget = f"{'/'.join(map(str, steps))} ({'/'.join(map(str, budgets))}; {'/'.join(stops)})"
         else:
@@ -371,12 +374,14 @@ def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:
 def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
     lines = []
     for task in RL_TASKS:
-        cands = [(float(np.mean(e["episodes"]["normalized_score"])), run, e)
+        # fewest episodes ended early first (the score alone rewards ending early), then the score
+        cands = [(-int(np.sum(e["episodes"]["duration"] < FULL_EPISODE_S - 1e-9)),
+                  float(np.mean(e["episodes"]["normalized_score"])), run, e)
                  for r in rows if r.task == task and r.learned for run, e in zip(r.runs, r.evals)]
         if not cands:
             lines.append(f"* {_short(task)}: no learned run yet")
             continue
-        score, run, _ = max(cands, key=lambda c: c[0])
+        neg_ended, score, run, _ = max(cands, key=lambda c: (c[0], c[1]))
         dest = best_root / _short(task)
         if dest.exists():
             shutil.rmtree(dest)
@@ -389,7 +394,8 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
             shutil.copytree(run.run_dir / sub, dest / sub)
         lines.append(f"* {_short(task)}: `{_rel(dest)}` = `{_rel(run.run_dir)}` ({run.agent}, seed "
                      f"{run.seed}, {run.timesteps} env steps of a {run.budget} budget), mean "
-                     f"normalised score {score:.1f} over the 20 evaluation episodes")
+                     f"normalised score {score:.1f} over the 20 evaluation episodes, {-neg_ended} "
+                     "of them ended early")
     return lines
 
 
@@ -409,7 +415,12 @@ def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path 
             f"{SEED}`). IQM and 95 % stratified-bootstrap intervals (rliable, {reps} resamples; runs "
             "resampled within each start state and the start states resampled); the settled "
             "fraction is the IQM over runs of each run's fraction; P(score > tuned) is rliable's "
-            "probability of improvement over the tuned analytic controller on the same episodes.", ""]
+            "probability of improvement over the tuned analytic controller on the same episodes. "
+            f"An episode ended early (a physical limit, divergence) counts at the IAE cap {IAE_CAP:.1f} "
+            "rad s; its normalised score is the official one (`predef_env.normalized_score` of its "
+            "return), which charges the termination penalty only: a policy that ends every episode "
+            "within a second can score above a full-length mediocre one, so read the score with the "
+            "ended-early column.", ""]
     for task in RL_TASKS:
         if any(r.task == task for r in rows):
             body += _table(rows, st, task)

@@ -134,16 +134,28 @@ def interval_estimates(scores: Mapping[str, Any], aggregate: str = "iqm", reps: 
 
 
 def probability_of_improvement(x: Any, y: Any, reps: int = REPS, seed: int = 0) -> Estimate:
-    """P(X > Y) (higher scores better) over matched strata, with its bootstrap interval."""
-    library, metrics = _rliable()
+    """P(X > Y) (higher scores better) over matched strata, with its bootstrap interval.
+
+    The statistic is rliable's (``metrics.probability_of_improvement``: the Mann-Whitney
+    U / (n m) per stratum, averaged over strata). rliable's bootstrap of a pair resamples runs
+    only (its ``task_bootstrap`` is for single arrays), which gives a one-run row no interval;
+    so the strata are resampled here as in :func:`interval_estimates`, the same draw for X
+    and Y (they are matched), and the runs of each within every drawn stratum.
+    """
+    _, metrics = _rliable()
     x, y = _check(x, "x"), _check(y, "y")
     if x.shape[1] != y.shape[1]:
         raise ValueError(f"x and y need the same strata, got {x.shape[1]} and {y.shape[1]}")
-    with _seeded(seed) as rs:
-        points, cis = library.get_interval_estimates(
-            {"pair": (x, y)}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
-            reps=reps, task_bootstrap=x.shape[1] > 1, random_state=rs)
-    return Estimate(points["pair"][0], cis["pair"][0, 0], cis["pair"][1, 0])
+    n = x.shape[1]
+    rs = np.random.RandomState(seed)
+    draws = np.empty(reps)
+    for k in range(reps):
+        t = rs.randint(0, n, n) if n > 1 else np.zeros(1, dtype=int)
+        xi = x[rs.randint(0, x.shape[0], (x.shape[0], n)), t]
+        yi = y[rs.randint(0, y.shape[0], (y.shape[0], n)), t]
+        draws[k] = metrics.probability_of_improvement(xi, yi)
+    low, high = np.percentile(draws, [2.5, 97.5])
+    return Estimate(metrics.probability_of_improvement(x, y), low, high)
 
 
 def performance_profiles(scores: Mapping[str, Any], taus: Sequence[float], reps: int = REPS,
