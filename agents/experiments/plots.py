@@ -63,6 +63,14 @@ def envelope(t: np.ndarray, y: np.ndarray, n_max: int = PLOT_MAX_POINTS):
     return tt, yy
 
 
+def _save(fig, file: Path, dpi: int = DPI) -> None:
+    """Lay ``fig`` out, write it to ``file`` (creating its folder) and close it."""
+    fig.tight_layout()
+    file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(file, dpi=dpi)
+    pyplot().close(fig)
+
+
 def _mark_T(ax, T: float, label: str = "$T_j$", color: str = "0.3", y: float = 0.97) -> None:
     """A dashed line at t = T and its label inside the axes (at axes height ``y``)."""
     ax.axvline(T, color=color, ls="--", lw=0.9)
@@ -143,9 +151,7 @@ def save_figures(traj: Trajectory, out_dir: str | Path, title: str = "", dpi: in
         ax.set_title(f"{ttl}  [{sub}]", fontsize=9)
         ax.grid(alpha=0.3)
         _mark_T(ax, T)
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=dpi)
-        plt.close(fig)
+        _save(fig, out / name, dpi)
         paths.append(out / name)
     fig, axes = plt.subplots(3, 2, figsize=(10.0, 8.0))
     for ax, (_, ttl, ylab, draw) in zip(axes.ravel(), panels):
@@ -157,9 +163,7 @@ def save_figures(traj: Trajectory, out_dir: str | Path, title: str = "", dpi: in
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     fig.suptitle(f"{title}  [{sub}]", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out / "overview.png", dpi=dpi)
-    plt.close(fig)
+    _save(fig, out / "overview.png", dpi)
     paths.append(out / "overview.png")
     return paths
 
@@ -182,9 +186,7 @@ def plot_montecarlo(summary: Mapping[str, Any], t_final: float, out: Path) -> No
     ax.set_ylabel(f"settling time T_s (band {band:g} rad) [s]")
     ax.set_title(f"Monte Carlo, n = {ts.size}: {summary['fraction_settled_by_T']:.1%} settled by T_j")
     ax.legend(loc="best", **LEGEND)
-    fig.tight_layout()
-    fig.savefig(out / "settling_vs_norm.png", dpi=DPI)
-    plt.close(fig)
+    _save(fig, out / "settling_vs_norm.png")
 
     # max |e| over t >= T_j against the start norm (diverged runs: inf, drawn at the top)
     emax = np.asarray(summary["max_abs_error_after_T"], dtype=float)
@@ -204,9 +206,7 @@ def plot_montecarlo(summary: Mapping[str, Any], t_final: float, out: Path) -> No
         ax.set_ylabel("max |e(t)|, t >= T_j [rad]")
         ax.set_title("worst error after the predefined time")
         ax.legend(loc="best", **LEGEND)
-        fig.tight_layout()
-        fig.savefig(out / "maxerr_vs_norm.png", dpi=DPI)
-        plt.close(fig)
+        _save(fig, out / "maxerr_vs_norm.png")
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     if fin.any():
@@ -216,9 +216,7 @@ def plot_montecarlo(summary: Mapping[str, Any], t_final: float, out: Path) -> No
     ax.set_ylabel("runs")
     ax.set_title(f"{fin.sum()} settled, {(~fin).sum()} never settle (inf)")
     ax.legend(**LEGEND)
-    fig.tight_layout()
-    fig.savefig(out / "settling_hist.png", dpi=DPI)
-    plt.close(fig)
+    _save(fig, out / "settling_hist.png")
 
 
 def plot_compare(trajs: Mapping[str, Trajectory], band: float, out: Path) -> None:
@@ -250,9 +248,7 @@ def plot_compare(trajs: Mapping[str, Trajectory], band: float, out: Path) -> Non
     axes[0].legend(loc="lower right", **LEGEND)
     axes[1].legend(loc="lower right", **LEGEND)
     axes[0].set_title("tracking error, first episode")
-    fig.tight_layout()
-    fig.savefig(out / "error.png", dpi=DPI)
-    plt.close(fig)
+    _save(fig, out / "error.png")
 
     fig, ax = plt.subplots(figsize=(7.5, 3.8))
     for i, (label, tr) in enumerate(trajs.items()):
@@ -262,9 +258,7 @@ def plot_compare(trajs: Mapping[str, Trajectory], band: float, out: Path) -> Non
     ax.set_ylabel("u [rad/s^3] (symlog)")
     ax.set_title("control input before quantization, first episode")
     ax.legend(loc="best", **LEGEND)
-    fig.tight_layout()
-    fig.savefig(out / "control.png", dpi=DPI)
-    plt.close(fig)
+    _save(fig, out / "control.png")
 
 
 def plot_tj_sweep(rows: Sequence[Mapping[str, Any]], file: Path, title: str, hold: str,
@@ -335,10 +329,7 @@ def plot_tj_sweep(rows: Sequence[Mapping[str, Any]], file: Path, title: str, hol
         a.xaxis.set_minor_formatter(NullFormatter())
         a.grid(alpha=0.3)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(file, dpi=DPI)
-    plt.close(fig)
+    _save(fig, file)
 
 
 def plot_performance_profiles(profiles: Mapping[str, np.ndarray], cis: Mapping[str, np.ndarray],
@@ -355,10 +346,7 @@ def plot_performance_profiles(profiles: Mapping[str, np.ndarray], cis: Mapping[s
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left", **LEGEND)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(file, dpi=DPI)
-    plt.close(fig)
+    _save(fig, file)
 
 
 def plot_learning_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
@@ -374,7 +362,4 @@ def plot_learning_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.n
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", **LEGEND)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(file, dpi=DPI)
-    plt.close(fig)
+    _save(fig, file)
