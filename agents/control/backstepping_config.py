@@ -15,13 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from agents.control._common import float_tuple
 from agents.control.rbf import RBFGrid
 from predef_env.config import (
     ConfigError,
     check_choice,
+    check_int,
     check_nonnegative,
     check_open_interval,
     check_positive,
@@ -79,10 +78,7 @@ class BacksteppingConfig:
     eta_scheme: str = "semi_implicit"
 
     def __post_init__(self) -> None:
-        m = self.m
-        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
-            raise ConfigError(f"m must be an integer >= 1 (allowed range [1, inf)), got {m!r}")
-        self.m = m = int(m)
+        self.m = m = check_int("m", self.m, 1)
         self.p = check_open_interval("p", self.p, 0.0, 0.5)
         self.predefined_time = check_positive("predefined_time", self.predefined_time)
         self.a = float_tuple("a", self.a, m, check_positive)

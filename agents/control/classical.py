@@ -23,12 +23,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from agents.control._common import float_tuple
 from agents.control.backstepping import BacksteppingConfig, PredefinedTimeBackstepping
 from agents.control.rbf import RBFGrid
-from predef_env.config import ConfigError, check_positive, reject_unknown, to_dict
+from predef_env.config import check_int, check_positive, reject_unknown, to_dict
 from predef_env.config import from_dict as _config_from_dict
 
 __all__ = ['ClassicalConfig', 'ClassicalBackstepping']
@@ -69,10 +67,7 @@ class ClassicalConfig:
     eta_scheme: str = "semi_implicit"
 
     def __post_init__(self) -> None:
-        m = self.m
-        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
-            raise ConfigError(f"m must be an integer >= 1 (allowed range [1, inf)), got {m!r}")
-        self.m = m = int(m)
+        self.m = m = check_int("m", self.m, 1)
         self.k = float_tuple("k", self.k, m, check_positive)
         self.sigma = float_tuple("sigma", self.sigma, m, check_positive)
         if isinstance(self.rbf, Mapping):
