@@ -37,6 +37,9 @@ class LearnedPolicy:
     agent's a in [-1, 1] to u (rad/s^3): ``u_base + scale a`` (residual) or the
     ``RescaleAction`` map onto [-u_limit, u_limit] (from scratch). ``reset(seed)`` resets the
     base controller. ``eta_hat`` exposes the base controller's estimates (residual only).
+    ``model`` may be a ``functools.partial`` that loads it (:func:`load_policy_dir` with
+    ``actor``, the float64 deterministic actor, given): it is loaded on first use, i.e. for
+    stochastic actions only.
     """
 
     def __init__(self, model: Any, vecnormalize: Any, resolved: Mapping[str, Any],
@@ -181,9 +184,9 @@ def deterministic_actor(model: Any):
 
     The weights are copied when this is called (later training does not change the
     returned function). MLPs of Linear / Tanh / ReLU layers (SB3's ``MlpPolicy``) run as numpy
-    matrix products: for the few rows of an evaluation about 20x faster than a torch call
-    (its per-call overhead, ~0.2 ms, is most of an evaluation step); other modules run
-    through a float64 copy of the torch modules.
+    matrix products: for the few rows of an evaluation several times faster than a torch
+    call, whose fixed per-call overhead dominates there; other modules run through a float64
+    copy of the torch modules.
     """
     policy = model.policy
     if hasattr(policy, "action_net"):  # PPO / A2C
