@@ -35,13 +35,18 @@ REPORTED = {"u_mean": 4, "u_var": 4, "q_mean": 4, "q_var": 4, "max_abs_error_aft
             "rmse": 3, "settling_time": 2, "peak_abs_u": 5}
 
 
-def float64_metrics(config: str, dt: float | None = None, t_final: float | None = None
-                    ) -> dict[str, Any]:
-    """Metrics of the run config's episode with float64 observation and action throughout."""
+def _setup(config: str, dt: float | None, t_final: float | None) -> tuple[Any, Any, Any]:
+    """The run config (with ``dt``/``t_final`` where given), its env and its controller."""
     over = {k: v for k, v in (("dt", dt), ("t_final", t_final)) if v is not None}
     cfg = load_run_config(config).with_overrides(env=over)
     env = make_env(cfg)
-    ctl = make_controller(cfg, env)
+    return cfg, env, make_controller(cfg, env)
+
+
+def float64_metrics(config: str, dt: float | None = None, t_final: float | None = None
+                    ) -> dict[str, Any]:
+    """Metrics of the run config's episode with float64 observation and action throughout."""
+    cfg, env, ctl = _setup(config, dt, t_final)
     env.reset(seed=cfg.seed, options=None if cfg.x0 is None else {"x0": list(cfg.x0)})
     m, n = env.order, env.n_steps
     eta = np.array(ctl.eta_hat0, dtype=float)
@@ -66,10 +71,7 @@ def float64_metrics(config: str, dt: float | None = None, t_final: float | None 
 def float32_metrics(config: str, dt: float | None = None, t_final: float | None = None
                     ) -> dict[str, Any]:
     """Metrics of the same episode through the float32 observation (``predef simulate``)."""
-    over = {k: v for k, v in (("dt", dt), ("t_final", t_final)) if v is not None}
-    cfg = load_run_config(config).with_overrides(env=over)
-    env = make_env(cfg)
-    ctl = make_controller(cfg, env)
+    cfg, env, ctl = _setup(config, dt, t_final)
     return run_episode(env, ctl, seed=cfg.seed,
                        x0=None if cfg.x0 is None else list(cfg.x0)).metrics(cfg.band)
 
