@@ -29,29 +29,26 @@ from tests.conftest import ROOT
 @pytest.fixture
 def files(tmp_path: Path) -> dict[str, Path]:
     """Small run config, malformed/empty YAMLs, an existing file and a non-empty folder."""
-    run = tmp_path / "run.yaml"
-    run.write_text("env:\n  plant: dawson1994\n  t_final: 0.3\n  predefined_time: 0.2\n"
-                   f"controller: {ROOT / 'configs' / 'controller' / 'paper.yaml'}\n"
-                   "x0: [0.1, 0.1, 0.1]\n")
-    bad = tmp_path / "bad.yaml"
-    bad.write_text("env:\n  plant: [paper\n  dt: 0.01\n")
-    empty = tmp_path / "empty.yaml"
-    empty.write_text("")
-    t_beyond = tmp_path / "t_beyond.yaml"
-    t_beyond.write_text("env:\n  t_final: 10.0\n  predefined_time: 20.0\n")
-    far = tmp_path / "far.yaml"
-    far.write_text("env:\n  x0_range: 1.0e9\n")
-    strbool = tmp_path / "strbool.yaml"
-    strbool.write_text("env:\n  normalize_obs: 'false'\n")
-    booldt = tmp_path / "booldt.yaml"
-    booldt.write_text("env:\n  dt: true\n")
-    afile = tmp_path / "afile.txt"
-    afile.write_text("x")
+    texts = {
+        "run.yaml": ("env:\n  plant: dawson1994\n  t_final: 0.3\n  predefined_time: 0.2\n"
+                     f"controller: {ROOT / 'configs' / 'controller' / 'paper.yaml'}\n"
+                     "x0: [0.1, 0.1, 0.1]\n"),
+        "bad.yaml": "env:\n  plant: [paper\n  dt: 0.01\n",
+        "empty.yaml": "",
+        "t_beyond.yaml": "env:\n  t_final: 10.0\n  predefined_time: 20.0\n",
+        "far.yaml": "env:\n  x0_range: 1.0e9\n",
+        "strbool.yaml": "env:\n  normalize_obs: 'false'\n",
+        "booldt.yaml": "env:\n  dt: true\n",
+        "afile.txt": "x",
+    }
+    paths = {}
+    for name, text in texts.items():
+        paths[name.split(".")[0]] = tmp_path / name
+        paths[name.split(".")[0]].write_text(text)
     full = tmp_path / "full"
     full.mkdir()
     (full / "keep.txt").write_text("finished work")
-    return {"run": run, "bad": bad, "empty": empty, "t_beyond": t_beyond, "far": far,
-            "strbool": strbool, "booldt": booldt, "afile": afile, "full": full}
+    return {**paths, "full": full}
 
 
 # (argv with {run}, {bad}, ... and {out} placeholders, text the error line must contain)
