@@ -8,6 +8,7 @@ oracle), which need the order-3 electromechanical plant and warn on a model mism
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Mapping, Sequence
@@ -15,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from predef_env.config import ConfigError, check_open_interval
+from predef_env.config import ConfigError, check_open_interval, from_dict, reject_unknown, to_dict
 from predef_env.plant import ElectromechanicalPlant, make_plant
 
 F32_MAX = float(np.finfo(np.float32).max)
@@ -29,6 +30,23 @@ def float_tuple(name: str, value: Any, m: int, check) -> tuple[float, ...]:
         raise ConfigError(f"{name} must have length m={m} (one entry per step), "
                           f"got {len(value)}: {list(value)!r}")
     return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
+
+
+def from_yaml_keys(cls: type, data: Mapping[str, Any] | None, what: str) -> Any:
+    """The config dataclass ``cls`` from a YAML mapping, where the field ``lam`` is ``lambda``
+    (a Python keyword); unknown keys are a ConfigError naming ``what``."""
+    data = dict(data or {})
+    reject_unknown(what, data, ["lambda" if f.name == "lam" else f.name for f in dataclasses.fields(cls)])
+    if "lambda" in data:
+        data["lam"] = data.pop("lambda")
+    return from_dict(cls, data, what)
+
+
+def to_yaml_keys(config: Any) -> dict[str, Any]:
+    """A config dataclass as a plain mapping with the YAML key names (``lambda``); the inverse
+    of :func:`from_yaml_keys`."""
+    return {("lambda" if f.name == "lam" else f.name): to_dict(getattr(config, f.name))
+            for f in dataclasses.fields(config)}
 
 
 def plant_order(env: Any) -> int | None:

@@ -8,14 +8,13 @@ on load (unknown keys and values outside their range are a
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from agents.control._common import float_tuple
+from agents.control._common import float_tuple, from_yaml_keys, to_yaml_keys
 from agents.control.rbf import RBFGrid
 from predef_env.config import (
     ConfigError,
@@ -25,8 +24,6 @@ from predef_env.config import (
     check_open_interval,
     check_positive,
     load_yaml,
-    reject_unknown,
-    to_dict,
 )
 from predef_env.config import from_dict as _config_from_dict
 from predef_env.reference import make_reference
@@ -132,12 +129,7 @@ class BacksteppingConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None) -> BacksteppingConfig:
         """Build from a plain mapping (YAML key ``lambda``); unknown keys are an error."""
-        data = dict(data or {})
-        allowed = ["lambda" if f.name == "lam" else f.name for f in dataclasses.fields(cls)]
-        reject_unknown("controller config", data, allowed)
-        if "lambda" in data:
-            data["lam"] = data.pop("lambda")
-        return _config_from_dict(cls, data, "controller config")
+        return from_yaml_keys(cls, data, "controller config")
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> BacksteppingConfig:
@@ -148,5 +140,4 @@ class BacksteppingConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping with the YAML key names (``lambda``), round-trips via from_dict."""
-        return {("lambda" if f.name == "lam" else f.name): to_dict(getattr(self, f.name))
-                for f in dataclasses.fields(self)}
+        return to_yaml_keys(self)

@@ -18,15 +18,14 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from agents.control._common import float_tuple
+from agents.control._common import float_tuple, from_yaml_keys, to_yaml_keys
 from agents.control.backstepping import BacksteppingConfig, PredefinedTimeBackstepping
 from agents.control.rbf import RBFGrid
-from predef_env.config import check_int, check_positive, reject_unknown, to_dict
+from predef_env.config import check_int, check_positive
 from predef_env.config import from_dict as _config_from_dict
 
 __all__ = ['ClassicalConfig', 'ClassicalBackstepping']
@@ -85,17 +84,10 @@ class ClassicalConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None) -> ClassicalConfig:
         """Build from a mapping (YAML key ``lambda``); unknown keys are a ConfigError."""
-        data = dict(data or {})
-        allowed = ["lambda" if f.name == "lam" else f.name for f in dataclasses.fields(cls)]
-        reject_unknown("classical controller config", data, allowed)
-        if "lambda" in data:
-            data["lam"] = data.pop("lambda")
-        return _config_from_dict(cls, data, "classical controller config")
+        return from_yaml_keys(cls, data, "classical controller config")
 
     def to_dict(self) -> dict[str, Any]:
-        out = {("lambda" if f.name == "lam" else f.name): to_dict(getattr(self, f.name))
-               for f in dataclasses.fields(self)}
-        return {"kind": "classical", **out}
+        return {"kind": "classical", **to_yaml_keys(self)}
 
 
 class ClassicalBackstepping(PredefinedTimeBackstepping):
