@@ -108,7 +108,17 @@ def load_policy(spec: str, run_cfg: RunConfig, env: Any) -> Any:
                 f"policy {spec!r} is a directory (a trained model or residual agent), which "
                 f"needs agents.learning.loader.load_policy_dir (Stable-Baselines3); it is not "
                 f"available ({exc})") from exc
-        return load_policy_dir(path, env)
+        policy = load_policy_dir(path, env)
+        base = getattr(env, "unwrapped", env)
+        if getattr(getattr(base, "config", None), "normalize_obs", False):
+            # trained on raw observations (normalize_obs=False + VecNormalize), acting in an env
+            # that scales them (the RL ids): feed it raw ones, and its residual base too
+            from agents.control.task_adapter import RawObservationPolicy, TaskAdapter  # noqa: PLC0415
+
+            if isinstance(getattr(policy, "base_policy", None), TaskAdapter):
+                policy.base_policy.obs_scale = None
+            policy = RawObservationPolicy(policy, env)
+        return policy
     if path.suffix in (".yaml", ".yml"):
         path = resolve_config(path, "controller", what=f"policy {spec!r}: controller config")
         data = load_yaml(path)

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TaskAdapter", "ZeroVoltagePolicy", "adapt_to_env", "needs_adapter"]
+__all__ = ["TaskAdapter", "RawObservationPolicy", "ZeroVoltagePolicy", "adapt_to_env", "needs_adapter"]
 
 
 def _base(env: Any) -> Any:
@@ -86,6 +86,33 @@ class TaskAdapter:
         if name == "controller":
             raise AttributeError(name)
         return getattr(self.controller, name)
+
+
+class RawObservationPolicy:
+    """A policy trained on raw observations (every learned agent: the trainers build their
+    envs with ``normalize_obs=False`` and normalise with VecNormalize) acting in ``env``,
+    which observes them scaled: ``raw = obs * env.obs_scale``. Its actions are passed on as
+    they are (the trainers' action units are the env's: a supply fraction on the RL ids).
+    Other attributes are the policy's."""
+
+    def __init__(self, policy: Any, env: Any):
+        self.policy = policy
+        self.obs_scale = np.asarray(_base(env).obs_scale, dtype=float)
+
+    def reset(self, seed: int | None = None) -> None:
+        if hasattr(self.policy, "reset"):
+            self.policy.reset(seed)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        raw = np.asarray(observation, dtype=float) * self.obs_scale
+        return self.policy.predict(raw, state=state, episode_start=episode_start,
+                                   deterministic=deterministic)
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "policy":
+            raise AttributeError(name)
+        return getattr(self.policy, name)
 
 
 def adapt_to_env(controller: Any, env: Any) -> Any:
