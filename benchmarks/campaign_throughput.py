@@ -52,7 +52,9 @@ def remaining(grid: str, rates: list[dict]) -> dict:
     """Env steps and hours left per (algo, task) of the grid at the measured rates (one worker).
 
     A block without a measured rate of its own takes its algorithm's rate on another task
-    (marked ``"rate_from"``); a point's own run directory counts its steps as done.
+    (marked ``"rate_from"``); a finished point (``train_summary.json``) has nothing left, a
+    running one its logged steps done. Points that will stop on the plateau rule count at
+    their full budget (an upper bound).
     """
     from agents.learning.sweep import load_grid
 
@@ -68,7 +70,8 @@ def remaining(grid: str, rates: list[dict]) -> dict:
         e = est.setdefault(f"{p.algo} {p.task.split('/')[-1]}", {"algo": p.algo, "task": p.task,
                                                                  "points": 0, "env_steps_left": 0})
         e["points"] += 1
-        e["env_steps_left"] += max(p.timesteps - done.get(run, 0), 0)
+        finished = (run / "train_summary.json").exists()  # at its budget or by the plateau rule
+        e["env_steps_left"] += 0 if finished else max(p.timesteps - done.get(run, 0), 0)
     total = 0.0
     for e in est.values():
         own = measured.get((e["algo"], e["task"]))
