@@ -44,6 +44,21 @@ def check_nonnegative(name: str, value: float) -> float:
     return value
 
 
+#: The end-penalty setting worth the rest of the horizon at the worst step cost
+#: (:func:`predef_env.step_terms.end_penalty`).
+REMAINING = "remaining"
+
+
+def check_end_penalty(name: str, value: Any) -> float | str:
+    """An end-of-episode penalty setting: ``"remaining"``, or a number >= 0 (as float)."""
+    if isinstance(value, str) and value == REMAINING:
+        return value
+    try:
+        return check_nonnegative(name, value)
+    except ConfigError:
+        raise ConfigError(f"{name} must be {REMAINING!r} or a number >= 0, got {value!r}") from None
+
+
 def check_open_interval(name: str, value: float, lo: float, hi: float) -> float:
     value = _as_float(name, value)
     if not lo < value < hi:

@@ -42,6 +42,14 @@ is *beyond* its hard limit (a clipped action that saturates exactly at the suppl
 =============  ==============================================================================
 
 The degrees merge by max (GEM's default merge) for the per-step penalty.
+
+**Termination penalty** (``constraints.termination_penalty``): a number >= 0 (default 110),
+or ``"remaining"`` (the RL ids): the steps left to ``t_final`` times the env's worst step
+cost (:func:`predef_env.step_terms.worst_step_cost`, 1.11 on RL-v0), as gym-electric-motor's
+violation reward is the worst reward for the rest of the horizon. Every step of a continued
+episode costs at most that much, so with ``"remaining"`` ending an episode never raises its
+return (discounted or not). A step that diverges and goes beyond a limit at once is charged
+the divergence penalty only (one end, one penalty).
 """
 
 from __future__ import annotations
@@ -51,7 +59,13 @@ import math
 
 import numpy as np
 
-from predef_env.config import ConfigError, check_choice, check_nonnegative, check_positive
+from predef_env.config import (
+    ConfigError,
+    check_choice,
+    check_end_penalty,
+    check_nonnegative,
+    check_positive,
+)
 
 __all__ = ["ConstraintConfig", "CONSTRAINT_NAMES", "CONSTRAINT_MODES", "INFO_DTYPES", "constraint_values",
            "violation_degree", "monitor", "constrained_reward"]
@@ -73,8 +87,8 @@ class ConstraintConfig:
 
     ``penalty`` is the per-step reward cost at degree 1 (default 0.1: a tenth of the RL ids'
     largest tracking cost per step); ``termination_penalty`` is charged once on the step that
-    goes beyond a hard limit (default 110 >= (1.01 + 0.1) / (1 - 0.99): ending an episode is
-    never worth more than the worst continued episode under SB3's default discount 0.99).
+    goes beyond a hard limit: a number >= 0 (default 110) or ``"remaining"`` (the RL ids; see
+    the module docstring).
     """
 
     current_limit: float = SUPPLY_VOLTAGE / _R  # A
@@ -82,7 +96,7 @@ class ConstraintConfig:
     speed_limit: float = SUPPLY_VOLTAGE / _K_B  # rad/s
     soft_margin: float = 0.1  # fraction of each hard limit
     penalty: float = 0.1
-    termination_penalty: float = 110.0
+    termination_penalty: float | str = 110.0
 
     def __post_init__(self) -> None:
         for name in ("current_limit", "voltage_limit", "speed_limit"):
@@ -92,7 +106,7 @@ class ConstraintConfig:
             raise ConfigError("constraints.soft_margin must lie in (0, 1], got "
                               f"{self.soft_margin!r}")
         self.penalty = check_nonnegative("constraints.penalty", self.penalty)
-        self.termination_penalty = check_nonnegative("constraints.termination_penalty",
+        self.termination_penalty = check_end_penalty("constraints.termination_penalty",
                                                      self.termination_penalty)
 
     def limits(self) -> tuple[float, float, float]:
@@ -149,12 +163,15 @@ def monitor(x2, x3, u, M, L, cfg: ConstraintConfig) -> dict:
     return out
 
 
-def constrained_reward(reward, terminated, info: dict, mode: str, cfg: ConstraintConfig):
+def constrained_reward(reward, terminated, info: dict, mode: str, cfg: ConstraintConfig,
+                       termination_cost):
     """(reward, terminated) after the constraint penalties of ``mode`` (floats or arrays).
 
     ``info`` is :func:`monitor`'s output. "off" returns both unchanged; "penalize" subtracts
-    ``penalty * max degree``; "terminate" does too, and where ``constraint_violated`` also
-    subtracts ``termination_penalty`` and sets terminated.
+    ``penalty * max degree``; "terminate" does too, and where ``constraint_violated`` (and the
+    step has not already ended by divergence, ``terminated``) also subtracts
+    ``termination_cost`` (``cfg.termination_penalty`` resolved by
+    :func:`predef_env.step_terms.end_penalty`: a float, or an (N,) array) and sets terminated.
     """
     if mode == "off":
         return reward, terminated
@@ -164,6 +181,7 @@ def constrained_reward(reward, terminated, info: dict, mode: str, cfg: Constrain
     reward = reward - cfg.penalty * worst
     if mode == "terminate":
         hit = info["constraint_violated"]
-        reward = reward - cfg.termination_penalty * hit
+        ends = (hit and not terminated) if isinstance(hit, bool) else hit & ~terminated
+        reward = reward - termination_cost * ends
         terminated = terminated | hit
     return reward, terminated

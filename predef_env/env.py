@@ -95,6 +95,7 @@ from predef_env.plant import (
 from predef_env.quantizer import Quantizer, make_quantizer
 from predef_env.reference import Reference, make_reference
 from predef_env.step_terms import (
+    end_penalty,
     episode_constants,
     load_disturbance,
     max_q_factor,
@@ -102,6 +103,7 @@ from predef_env.step_terms import (
     observation_names,
     step_info,
     task_reward,
+    worst_step_cost,
 )
 
 __all__ = ["QuantizedElectromechEnv"]
@@ -125,9 +127,12 @@ class QuantizedElectromechEnv(gym.Env):
     ``predef_env/   ``Box(-1, 1, (1,))``: armature      ``-min(e^2, 1) - 0.01 (v0/24 V)^2
     QuantizedElec   voltage / 24 V (dawson1994 plant);  + 0.1 1[t >= T_j, |e| <= 0.05]`` in
     tromechRL-v0``  obs (10,) scaled to O(1), ``Box``   [-1.01, 0.1]; constraint_mode
-                    +-(4, 2, 4, 1, 1, 1, 1, 13.6, 3,    "terminate": -0.1 max degree, -110
-                    2) (x, y_r.., e, t/T_j, Q(u))       and terminated beyond 4.8 A or
-                                                        26.7 rad/s; divergence -111; 40 s
+                    +-(4, 2, 4, 1, 1, 1, 1, 13.6, 3,    "terminate": -0.1 max degree, and
+                    2) (x, y_r.., e, t/T_j, Q(u))       terminated beyond 4.8 A or 26.7
+                                                        rad/s; 40 s. Ending early (a limit,
+                                                        divergence) costs the steps left x
+                                                        the worst step cost 1.11
+                                                        (``"remaining"``, below)
     ``predef_env/   as RL-v0                            as RL-v0, with +-30 % parameters,
     QuantizedElec                                       noise, load disturbance with random
     tromechRL-                                          phase, switched references
@@ -141,6 +146,23 @@ class QuantizedElectromechEnv(gym.Env):
     control periods (the plant gets the input quantized k periods earlier; zeros at first;
     the queue is not observed). ``action_units="supply_fraction"`` (needs ``v0_max``) makes
     the action v0 / v0_max, u = a v0_max / (M L) of the true plant.
+
+    End penalties (charged on the step that ends an episode early; a step that diverges
+    beyond a limit pays the divergence penalty only):
+
+    ===================================  ================================  ===================
+    key                                  charged when                      default (RL ids)
+    ===================================  ================================  ===================
+    ``reward.divergence_penalty``        the state diverges (on top of     100 ("remaining")
+                                         the clipped tracking cost)
+    ``constraints.termination_penalty``  constraint_mode "terminate" and   110 ("remaining")
+                                         a value beyond its hard limit
+    ===================================  ================================  ===================
+
+    Each is a number >= 0 or ``"remaining"``: (steps left to ``t_final``) x
+    :attr:`worst_step_cost` (the most a continued step can cost, 1.11 on RL-v0, 1.38 on
+    Robust), gym-electric-motor's "worst reward for the rest of the horizon": no policy
+    raises its return, discounted or not, by ending an episode early.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}  # 1/dt at the default dt
@@ -214,6 +236,10 @@ class QuantizedElectromechEnv(gym.Env):
         if cfg.normalize_obs:
             high = high / self.obs_scale
         self._obs_high = high.astype(np.float32)
+        # The end penalties "remaining" charge the steps left to t_final at this cost.
+        self._worst_step_cost = worst_step_cost(
+            cfg.reward, self.u_max * q_max,
+            cfg.constraints.penalty if self.constraint_mode != "off" else 0.0)
         self.observation_space = spaces.Box(-self._obs_high, self._obs_high, (len(names),),
                                             np.float32)
 
@@ -254,6 +280,14 @@ class QuantizedElectromechEnv(gym.Env):
     def integrator(self) -> HeldInputIntegrator:
         """The held-input integrator of this episode's plant."""
         return self._integrator
+
+    @property
+    def worst_step_cost(self) -> float:
+        """The most a step that does not end the episode costs (``step_terms.worst_step_cost``).
+
+        The end penalties ``"remaining"`` charge it for every step left to t_final.
+        """
+        return self._worst_step_cost
 
     @property
     def action_bound(self) -> float:
@@ -351,12 +385,15 @@ class QuantizedElectromechEnv(gym.Env):
         self._q = q
         yr = self.reference.derivatives_list(t, self.order)
         e = x[0] - yr[0] if math.isfinite(x[0]) else math.inf
-        reward = self._reward(e, u, t, diverged)
+        steps_left = self.n_steps - self._k
+        reward = self._reward(e, u, t, diverged, steps_left)
         terminated = diverged
         info = self._info(yr, u, diverged, clipped)
         if self.constraint_mode != "off":
-            reward, terminated = constrained_reward(reward, terminated, info,
-                                                    self.constraint_mode, self.config.constraints)
+            cc = self.config.constraints
+            reward, terminated = constrained_reward(
+                reward, terminated, info, self.constraint_mode, cc,
+                end_penalty(cc.termination_penalty, steps_left, self._worst_step_cost))
             reward, terminated = float(reward), bool(terminated)
         truncated = self._k >= self.n_steps and not terminated
         self._episode_over = bool(terminated or truncated)
@@ -375,8 +412,11 @@ class QuantizedElectromechEnv(gym.Env):
                              self._dist_phase)
         return self._integrator.advance_one(x, q, d)
 
-    def _reward(self, e: float, u: float, t: float, diverged: bool) -> float:
-        return float(task_reward(e, u, t, diverged, self.config.reward, self.T))
+    def _reward(self, e: float, u: float, t: float, diverged: bool, steps_left: int) -> float:
+        rc = self.config.reward
+        return float(task_reward(e, u, t, diverged, rc, self.T,
+                                 end_penalty(rc.divergence_penalty, steps_left,
+                                             self._worst_step_cost)))
 
     def _observation(self, yr: list[float], diverged: bool = False) -> np.ndarray:
         x = self._x

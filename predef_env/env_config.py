@@ -26,6 +26,7 @@ from predef_env.config import (
     _as_float,
     check_bool,
     check_choice,
+    check_end_penalty,
     check_int,
     check_nonnegative,
     check_positive,
@@ -42,7 +43,13 @@ PAPER_QUANTIZER = {"rho": 0.96, "u_min": 0.99}
 
 @dataclasses.dataclass
 class RewardConfig:
-    """Weights of the default reward (see the module docstring)."""
+    """Weights of the default reward (:func:`predef_env.step_terms.task_reward`).
+
+    ``divergence_penalty`` is charged on the step that diverges: a number >= 0, or
+    ``"remaining"`` (the RL ids): the steps left to ``t_final`` times the env's worst step
+    cost, so ending an episode by divergence never pays
+    (:func:`predef_env.step_terms.end_penalty`).
+    """
 
     tracking_weight: float = 1.0
     error_clip: float = 10.0  # rad
@@ -50,11 +57,13 @@ class RewardConfig:
     effort_scale: float = 1e3  # rad/s^3
     band: float = 0.05  # rad
     band_bonus: float = 0.1
-    divergence_penalty: float = 100.0
+    divergence_penalty: float | str = 100.0
 
     def __post_init__(self) -> None:
-        for name in ("tracking_weight", "effort_weight", "band_bonus", "divergence_penalty"):
+        for name in ("tracking_weight", "effort_weight", "band_bonus"):
             setattr(self, name, check_nonnegative(f"reward.{name}", getattr(self, name)))
+        self.divergence_penalty = check_end_penalty("reward.divergence_penalty",
+                                                    self.divergence_penalty)
         for name in ("error_clip", "effort_scale", "band"):
             setattr(self, name, check_positive(f"reward.{name}", getattr(self, name)))
 

@@ -2,7 +2,8 @@
 
 Pure functions on floats (:class:`~predef_env.env.QuantizedElectromechEnv`) and on (N,)
 arrays (:class:`~predef_env.vector.QuantizedElectromechVectorEnv`), so both envs compute
-the same numbers: :func:`task_reward` (the default reward), :func:`observation_names` and
+the same numbers: :func:`task_reward` (the default reward), :func:`worst_step_cost` and
+:func:`end_penalty` (what ending an episode costs), :func:`observation_names` and
 :func:`observation_entries` (the observation layout), :func:`step_info` (the ``info`` keys),
 :func:`load_disturbance` (d on x2) and :func:`episode_constants` / :func:`max_q_factor`
 (per-episode constants of the true plant). Units as in :mod:`predef_env.env`: t in s, e in
@@ -16,23 +17,52 @@ from typing import Any
 
 import numpy as np
 
+from predef_env.config import REMAINING
 from predef_env.env_config import RewardConfig
 
-__all__ = ["task_reward", "observation_names", "observation_entries", "step_info",
+__all__ = ["task_reward", "worst_step_cost", "end_penalty", "observation_names", "observation_entries", "step_info",
            "load_disturbance", "episode_constants", "max_q_factor"]
 
 
-def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float):
+def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float, divergence_cost):
     """The default reward, written once for floats and arrays (single and vector env).
 
     ``-w_e min(e^2, e_clip^2) - w_u min((u/u_s)^2, 1e2) + w_b 1[t >= T_j, |e| <= band]``, or
-    ``-w_e e_clip^2 - w_d`` on the step that diverges. e in rad, u in rad/s^3, t in s.
+    ``-w_e e_clip^2 - divergence_cost`` on the step that diverges (``rc.divergence_penalty``
+    resolved by :func:`end_penalty`: a float, or an (N,) array). e in rad, u in rad/s^3, t in s.
     """
     with np.errstate(invalid="ignore", over="ignore"):
         r = (-rc.tracking_weight * np.minimum(e * e, rc.error_clip**2)
              - rc.effort_weight * np.minimum((u / rc.effort_scale) ** 2, 1e2)
              + rc.band_bonus * ((t >= predefined_time - 1e-9) & (np.abs(e) <= rc.band)))
-    return np.where(diverged, -rc.tracking_weight * rc.error_clip**2 - rc.divergence_penalty, r)
+    return np.where(diverged, -rc.tracking_weight * rc.error_clip**2 - divergence_cost, r)
+
+
+def worst_step_cost(rc: RewardConfig, u_bound: float, constraint_penalty: float) -> float:
+    """The most a step that does not end the episode can cost: -(the lowest such reward).
+
+    ``w_e e_clip^2 + w_u min((u_bound/u_s)^2, 1e2) + constraint_penalty``: the clipped
+    tracking cost, the effort cost at the largest input the env can apply (``u_bound``,
+    rad/s^3: u_max, or under ``supply_fraction`` the supply over the smallest M L of the
+    randomisation box) and the constraint monitor's per-step penalty at degree 1 (0 with
+    ``constraint_mode="off"``). 1 + 0.01 + 0.1 = 1.11 on RL-v0.
+    """
+    effort = rc.effort_weight * min((u_bound / rc.effort_scale) ** 2, 1e2)
+    return rc.tracking_weight * rc.error_clip**2 + effort + constraint_penalty
+
+
+def end_penalty(setting, steps_left, worst_cost: float):
+    """The penalty of an end-of-episode setting on a step that ends the episode early.
+
+    ``setting``: a number (returned as it is) or ``"remaining"``: ``steps_left * worst_cost``
+    (the steps left to ``t_final``, an int or an (N,) array, times :func:`worst_step_cost`),
+    gym-electric-motor's "worst reward for the rest of the horizon". A continued episode
+    loses at most ``worst_cost`` per step, so under "remaining" no policy gains by ending
+    early.
+    """
+    if setting == REMAINING:
+        return steps_left * worst_cost
+    return setting
 
 
 def observation_names(m: int) -> list[str]:

@@ -19,8 +19,15 @@ x(0) ~ U(-1, 1)^3.
   termination lies inside (the terminal one is clipped into it).
 - reward per step in [-1.01, 0.1]: ``-min(e^2, 1 rad^2) - 0.01 (v0/24 V)^2 + 0.1 1[t >= T_j,
   |e| <= 0.05 rad]``, minus the constraint penalties (:mod:`predef_env.constraints`,
-  ``constraint_mode="terminate"``: 0.1 x max degree per step, 110 on the terminal step);
-  divergence costs 1 + 110.
+  ``constraint_mode="terminate"``: 0.1 x max degree per step). An episode that ends early,
+  beyond a limit or by divergence, pays for the rest of its horizon at the worst step cost
+  c = 1 + 0.01 + 0.1 = 1.11 (``termination_penalty`` and ``divergence_penalty``
+  ``"remaining"``: c x the steps left to 40 s; divergence also costs 1 on its own step), so
+  no policy raises its return by ending early: ended after 1 s, an episode costs about
+  -4400 against -2027 for the zero-voltage policy over 40 s. On the Robust id c also covers
+  the larger input a unit action gives on the smallest plant of the randomisation box.
+  ``gym.make(id, reward={...})`` or ``constraints={...}`` replaces that whole mapping: keep
+  the ``"remaining"`` keys in it (a number is allowed, e.g. the former 110).
 
 ``predef_env/QuantizedElectromechRL-Robust-v0``: the same, plus ±30 % randomisation of the ten
 Table 1 parameters per episode (the action stays a supply fraction of the true plant), measurement
@@ -76,8 +83,9 @@ def rl_task(robust: bool = False) -> dict[str, Any]:
         "obs_scale_x": [math.pi, limits.speed_limit, x3_at_current_limit],
         "reward": {"tracking_weight": 1.0, "error_clip": 1.0, "effort_weight": 0.01,
                    "effort_scale": u_max, "band": 0.05, "band_bonus": 0.1,
-                   "divergence_penalty": 110.0},
+                   "divergence_penalty": "remaining"},
         "constraint_mode": "terminate",
+        "constraints": {"termination_penalty": "remaining"},
     }
     if robust:
         kwargs.update({

@@ -46,7 +46,7 @@ from predef_env.constraints import INFO_DTYPES as _CONSTRAINT_DTYPES
 from predef_env.constraints import constrained_reward, monitor
 from predef_env.env import QuantizedElectromechEnv
 from predef_env.env_config import RENDER_MODES, EnvConfig
-from predef_env.step_terms import observation_entries, step_info, task_reward
+from predef_env.step_terms import end_penalty, observation_entries, step_info, task_reward
 from predef_env.vector_info import INFO_DTYPES as _INFO_DTYPES
 from predef_env.vector_info import (
     as_autoreset_mode,
@@ -363,14 +363,17 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             x0 = x[:, 0]
             e = np.where(np.isfinite(x0), x0 - yr[0], np.inf)
             t = k * self.dt
-            reward = task_reward(e, u, t, diverged, self.config.reward, self.T)
+            steps_left, worst = self.n_steps - k, self._env.worst_step_cost
+            reward = task_reward(e, u, t, diverged, self.config.reward, self.T,
+                                 end_penalty(self.config.reward.divergence_penalty, steps_left,
+                                             worst))
             terminated = diverged.copy()
             if self._constraint_mode != "off":
-                degrees = monitor(x[:, 1], x[:, 2], u, self._row_M, self._row_L,
-                                  self.config.constraints)
-                reward, terminated = constrained_reward(reward, terminated, degrees,
-                                                        self._constraint_mode,
-                                                        self.config.constraints)
+                cc = self.config.constraints
+                degrees = monitor(x[:, 1], x[:, 2], u, self._row_M, self._row_L, cc)
+                reward, terminated = constrained_reward(
+                    reward, terminated, degrees, self._constraint_mode, cc,
+                    end_penalty(cc.termination_penalty, steps_left, worst))
             truncated = (k >= self.n_steps) & ~terminated
             skip = pending if any_pending else None
             qo = q if self._row_qf is None else q * self._row_qf

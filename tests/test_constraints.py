@@ -60,9 +60,9 @@ def test_off_is_the_reproduction_default_and_adds_no_info_keys():
     assert not CONSTRAINT_KEYS & set(info)
 
 
-def _drive_past_current_limit(mode: str):
+def _drive_past_current_limit(mode: str, **overrides):
     """Spin the link at 20 rad/s, then apply -24 V: I -> (-24 - 0.9*20)/5 = -8.4 A."""
-    env = QuantizedElectromechEnv(**{**RL, "constraint_mode": mode})
+    env = QuantizedElectromechEnv(**{**RL, "constraint_mode": mode, **overrides})
     env.reset(seed=0, options={"x0": [0.0, 20.0, 0.0]})
     rows = []
     for _ in range(50):
@@ -81,7 +81,39 @@ def test_terminate_ends_the_run_driven_past_the_current_limit_with_a_penalty():
     assert abs(info["constraint_current"]) <= 1.0 and len(rows) < 50
     ref = _drive_past_current_limit("off")
     r_off = ref[len(rows) - 1][0]
-    assert r == pytest.approx(r_off - 0.1 * 1.0 - 110.0)
+    # "remaining" (the RL ids): the 4000 - k steps left at the worst step cost 1 + 0.01 + 0.1
+    steps_left = 4000 - len(rows)
+    assert r == pytest.approx(r_off - 0.1 * 1.0 - steps_left * 1.11)
+    fixed = _drive_past_current_limit("terminate", constraints={"termination_penalty": 110})
+    assert len(fixed) == len(rows) and fixed[-1][0] == pytest.approx(r_off - 0.1 * 1.0 - 110.0)
+
+
+def test_divergence_pays_the_remaining_horizon_and_only_once():
+    """x1 past 4 pi (its divergence bound; no constraint on x1) on the first step."""
+    env = QuantizedElectromechEnv(**RL)
+    assert env.worst_step_cost == pytest.approx(1.11)
+    env.reset(seed=0, options={"x0": [4 * math.pi - 0.05, 20.0, 0.0]})
+    _, r, term, _, info = env.step(np.array([1.0], np.float32))
+    assert term and info["diverged"] and not info["constraint_violated"]
+    worst = max(info["constraint_current"], info["constraint_voltage"], info["constraint_speed"])
+    assert r == pytest.approx(-1.0 - 0.1 * worst - 3999 * 1.11)
+    # past the divergence bound of x1 and the speed limit (26.7 rad/s) at once: one end, one
+    # penalty
+    env.reset(seed=0, options={"x0": [4 * math.pi - 0.05, 30.0, 0.0]})
+    _, r, term, _, info = env.step(np.array([1.0], np.float32))
+    assert term and info["diverged"] and info["constraint_violated"]
+    assert r == pytest.approx(-1.0 - 0.1 - 3999 * 1.11)
+
+
+@pytest.mark.parametrize(("key", "value"), [
+    ("constraints.termination_penalty", "rest"), ("constraints.termination_penalty", -1.0),
+    ("reward.divergence_penalty", "remainder"), ("reward.divergence_penalty", -5)])
+def test_end_penalty_settings_are_remaining_or_a_nonnegative_number(key, value):
+    group, name = key.split(".")
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        QuantizedElectromechEnv(**{**RL, group: {name: value}})
+    assert ConstraintConfig(termination_penalty="remaining").termination_penalty == "remaining"
+    assert ConstraintConfig(termination_penalty="7.5").termination_penalty == 7.5
 
 
 def test_penalize_subtracts_the_degree_and_keeps_the_episode():

@@ -107,6 +107,49 @@ def test_make_vec_matches_single_envs(env_id):
             assert r == pytest.approx(vr[i]) and term == vterm[i]
 
 
+def _plugging(k: int) -> float:
+    """Full voltage for 0.3 s, then reversed: the back-EMF adds to the supply, I >> 4.8 A."""
+    return 1.0 if k < 30 else -1.0
+
+
+def _returns(env, policy, seeds):
+    out = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        total, k, done, ended = 0.0, 0, False, False
+        while not done:
+            _, r, term, trunc, info = env.step(np.array([policy(k)], np.float32))
+            total, k, done = total + r, k + 1, term or trunc
+            ended = term and (info["constraint_violated"] or info["diverged"])
+        out.append((total, k, ended))
+    return out
+
+
+@pytest.mark.parametrize("env_id", RL_IDS)
+def test_ending_early_at_the_current_limit_scores_below_the_zero_voltage_policy(env_id):
+    """termination_penalty "remaining": no return is gained by ending an episode early."""
+    seeds = reference_returns()["tasks"][env_id]["seeds"][:3]
+    zero = _returns(gym.make(env_id), lambda k: 0.0, seeds)
+    plug = _returns(gym.make(env_id), _plugging, seeds)
+    for (r0, k0, _), (r, k, ended) in zip(zero, plug):
+        assert k0 == 4000 and ended and k <= 40  # at the limit within 0.4 s
+        assert r < r0 and normalized_score(env_id, r) < 0.0
+    if env_id == RL_ENV_ID:  # the former fixed penalty made ending early pay (the loophole)
+        fixed = gym.make(env_id, constraints={"termination_penalty": 110.0})
+        assert all(r > r0 for (r, _, _), (r0, _, _) in zip(_returns(fixed, _plugging, seeds),
+                                                           zero))
+    # the vector env charges the same penalties on the same steps
+    venv = gym.make_vec(env_id, num_envs=len(seeds), vectorization_mode="vector_entry_point")
+    venv.reset(seed=seeds)
+    totals, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
+    for k in range(max(k for _, k, _ in plug)):
+        _, vr, vterm, vtrunc, _ = venv.step(np.full((len(seeds), 1), _plugging(k), np.float32))
+        totals += np.where(done, 0.0, vr)
+        done |= vterm | vtrunc
+    assert done.all()
+    np.testing.assert_allclose(totals, [r for r, _, _ in plug], rtol=1e-12)
+
+
 def test_help_shows_the_spaces_and_rewards_per_id():
     doc = QuantizedElectromechEnv.__doc__
     for text in ("QuantizedElec", "tromechRL-v0", "Robust-v0", "Box(-1, 1, (1,))", "24 V",
