@@ -20,8 +20,9 @@ import numpy as np
 from predef_env.config import REMAINING
 from predef_env.env_config import RewardConfig
 
-__all__ = ["task_reward", "worst_step_cost", "end_penalty", "observation_names", "observation_entries", "step_info",
-           "load_disturbance", "episode_constants", "max_q_factor"]
+__all__ = ["task_reward", "worst_step_cost", "end_penalty", "observation_names",
+           "observation_entries", "step_info", "load_disturbance", "episode_constants",
+           "max_q_factor"]
 
 
 def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float, divergence_cost):
