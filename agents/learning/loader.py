@@ -19,7 +19,7 @@ import numpy as np
 
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
-from agents.learning.residual import rescale_map
+from agents.learning.residual import rescale_map, u_per_action
 from agents.paths import CONFIG_DIR
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
@@ -34,8 +34,10 @@ class LearnedPolicy:
     ``predict(obs)``: select the training features, (residual) call the base controller once
     on the raw observation and append its scaled action if trained so, normalise with the
     saved VecNormalize statistics, run the network (deterministic by default), and map the
-    agent's a in [-1, 1] to u (rad/s^3): ``u_base + scale a`` (residual) or the
-    ``RescaleAction`` map onto [-u_limit, u_limit] (from scratch). ``reset(seed)`` resets the
+    agent's a in [-1, 1] to the env's action: ``u_base + scale a`` (residual; scale in rad/s^3,
+    divided by :func:`~agents.learning.residual.u_per_action` of the trained env, as the
+    trainers' wrappers do) or the ``RescaleAction`` map onto [-u_limit, u_limit] (from scratch;
+    ``u_limit_resolved`` is already in the env's action units). ``reset(seed)`` resets the
     base controller. ``eta_hat`` exposes the base controller's estimates (residual only).
     ``model`` may be a ``functools.partial`` that loads it (:func:`load_policy_dir` with
     ``actor``, the float64 deterministic actor, given): it is loaded on first use, i.e. for
@@ -59,7 +61,10 @@ class LearnedPolicy:
             self.scale = float(r["scale"])
             self.include_base = bool(r["include_base_action_in_obs"])
             self.base_obs_scale = float(r["base_obs_scale"])
-            self.u_max = float(resolved["env_resolved"]["u_max_resolved"])
+            env_resolved = resolved["env_resolved"]
+            self.u_max = float(env_resolved["u_max_resolved"])  # rad/s^3
+            self.u_per_action = u_per_action(self.u_max, env_resolved.get("action_units", "u"))
+            self.action_scale = self.scale / self.u_per_action
         else:
             self.u_limit = float(resolved["u_limit_resolved"])
             self._to_u = rescale_map(self.u_limit)
@@ -93,7 +98,8 @@ class LearnedPolicy:
         """The network's (normalised) input for raw observations ``obs`` (n, obs_dim)."""
         full = obs
         if self.residual and self.include_base:
-            extra = np.clip(u_base, -self.u_max, self.u_max) / self.base_obs_scale
+            extra = (np.clip(u_base * self.u_per_action, -self.u_max, self.u_max)
+                     / self.base_obs_scale)
             full = np.concatenate([obs, extra.astype(np.float32)], axis=1)
         feat = full[:, self.keep].astype(np.float32)
         if self.vecnormalize is not None and self.vecnormalize.norm_obs:
@@ -124,7 +130,7 @@ class LearnedPolicy:
             a, _ = self.model.predict(feat, deterministic=False)
         a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
         if self.residual:
-            u = (u_base + self.scale * a).astype(np.float32)
+            u = (u_base + self.action_scale * a).astype(np.float32)
         else:
             u = self._to_u(a)
         return (u[0] if single else u), state

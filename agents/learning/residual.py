@@ -5,14 +5,21 @@ is a correction on top of a base controller (here the paper's predefined-time co
 
     u = u_base + scale * a,                                               u in rad/s^3
 
-and the environment then clips u to [-u_max, u_max] and quantizes it. With a = 0 the agent
+and the environment then clips u to [-u_max, u_max] and quantizes it. ``scale`` (and the
+from-scratch ``u_limit``) are given in rad/s^3 on every environment; where the environment's
+action is a supply fraction (the RL ids, ``action_units="supply_fraction"``), the wrappers
+divide them by :func:`u_per_action` (the nominal ``u_max`` = v0_max/(M L) per unit action) and
+add ``scale / u_per_action * a`` to the base controller's supply fraction. The trainers' single
+and vector wrappers and the loader (:mod:`agents.learning.loader`) use the same rule. With a = 0 the agent
 *is* the base controller, step for step: the wrapper calls ``base_policy.predict`` on the same
 raw observations, in the same order, as :func:`agents.experiments.rollout.run_episode` does, and passes
 ``u_base`` on unchanged (``u_base + 0.0`` is ``u_base`` in floating point).
 
 For learning from scratch, :func:`make_rescaled_env` maps a in [-1, 1] onto [-u_limit,
 u_limit] with Gymnasium's own ``RescaleAction`` (and clips); :func:`rescale_action` is the
-same map for use outside the wrapper stack (loading a trained policy).
+same map for use outside the wrapper stack (loading a trained policy). On a supply-fraction
+environment a = +-1 is +-u_limit / u_max of the supply, or the full supply where u_limit is at
+least u_max (or None).
 """
 
 from __future__ import annotations
@@ -26,7 +33,26 @@ from gymnasium.wrappers import RescaleAction
 from gymnasium.wrappers.utils import rescale_box
 
 __all__ = ["ResidualActionWrapper", "LimitActionSpace", "make_rescaled_env", "rescale_action",
-           "rescale_map"]
+           "rescale_map", "scratch_action_limit", "u_per_action"]
+
+
+def u_per_action(u_max: float, action_units: str) -> float:
+    """rad/s^3 (of the nominal plant) per unit of the environment's action.
+
+    Args:
+        u_max: the environment's ``u_max`` (rad/s^3; v0_max/(M L) where ``v0_max`` is set).
+        action_units: the environment config's ``action_units``.
+
+    Returns:
+        ``u_max`` where the action is a supply fraction (``"supply_fraction"``), else 1 (the
+        action is u itself). Authorities given in rad/s^3 are divided by it.
+    """
+    return float(u_max) if action_units == "supply_fraction" else 1.0
+
+
+def _env_u_per_action(env: gym.Env) -> float:
+    base = env.unwrapped
+    return u_per_action(base.u_max, base.config.action_units)
 
 
 class ResidualActionWrapper(gym.Wrapper):
@@ -38,16 +64,19 @@ class ResidualActionWrapper(gym.Wrapper):
         base_policy: a :class:`~agents.policy.Policy` (e.g. ``PredefinedTimeBackstepping``);
             ``reset(seed)`` is called on every ``reset`` and ``predict(obs)`` exactly once per
             observation, on the raw observation.
-        scale: residual authority in rad/s^3 (a = +-1 adds +-scale to u_base), > 0.
+        scale: residual authority in rad/s^3 (a = +-1 adds +-scale to u_base), > 0; on a
+            supply-fraction env the action gets ``action_scale = scale / u_per_action``.
         include_base_action_in_obs: append ``clip(u_base, -u_max, u_max) / base_obs_scale``
-            (the base action as the plant would get it) to the observation; the observation
-            space is extended by one entry with bound ``u_max / base_obs_scale``.
+            (the base action as the plant would get it, in rad/s^3, u_max the env's) to the
+            observation; the observation space is extended by one entry with bound
+            ``u_max / base_obs_scale``.
         base_obs_scale: divisor of the appended base action, rad/s^3 (default: the reward's
             ``effort_scale``, 1e3, the same scale as the env's Q(u) entry).
 
-    ``info`` gains ``u_base`` (the base controller's u), ``u_residual`` (scale * a, after
-    clipping a to [-1, 1]) and ``u_total`` (their sum, before the environment's clipping;
-    ``info["u"]`` is the applied value after it).
+    ``info`` gains ``u_base`` (the base controller's action), ``u_residual`` (action_scale * a,
+    after clipping a to [-1, 1]) and ``u_total`` (their sum, before the environment's clipping),
+    all in the environment's action units (a supply fraction on the RL ids); ``info["u"]`` is
+    the applied value after the clipping.
 
     With ``include_base_action_in_obs`` the base action of an observation is computed when
     the observation is produced (the agent must see it), so the terminal observation of an
@@ -68,9 +97,11 @@ class ResidualActionWrapper(gym.Wrapper):
                              "for the agent with VecNormalize instead")
         self.base_policy = base_policy
         self.scale = float(scale)
+        self.u_per_action = _env_u_per_action(env)
+        self.action_scale = self.scale / self.u_per_action  # env action units per unit a
         self.include_base_action_in_obs = bool(include_base_action_in_obs)
         inner = env.action_space
-        self.u_max = float(np.max(np.abs(np.concatenate([inner.low, inner.high]))))
+        self.u_max = float(base.u_max)  # rad/s^3
         if base_obs_scale is None:
             reward = getattr(getattr(base, "config", None), "reward", None)
             base_obs_scale = getattr(reward, "effort_scale", 1e3)
@@ -97,7 +128,8 @@ class ResidualActionWrapper(gym.Wrapper):
         if not self.include_base_action_in_obs:
             return obs
         self._u_base = self._base_action(obs)
-        extra = np.clip(self._u_base, -self.u_max, self.u_max) / self.base_obs_scale
+        extra = (np.clip(self._u_base * self.u_per_action, -self.u_max, self.u_max)
+                 / self.base_obs_scale)
         return np.append(obs, extra.astype(np.float32)).astype(np.float32)
 
     # --- Gymnasium API --------------------------------------------------------------------
@@ -112,7 +144,7 @@ class ResidualActionWrapper(gym.Wrapper):
             raise RuntimeError("call reset() before step()")
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.action_space.shape), -1.0, 1.0)
         u_base = self._u_base if self._u_base is not None else self._base_action(self._obs)
-        u_res = self.scale * a
+        u_res = self.action_scale * a
         u = u_base + u_res
         obs, reward, terminated, truncated, info = self.env.step(u)
         info = dict(info)
@@ -123,31 +155,42 @@ class ResidualActionWrapper(gym.Wrapper):
 
 
 class LimitActionSpace(gym.ActionWrapper):
-    """Narrow the action space to [-u_limit, u_limit] rad/s^3 and clip actions into it.
+    """Narrow the action space to u_limit rad/s^3 either way and clip actions into it.
 
     Used under ``RescaleAction`` so that a = +-1 means +-u_limit rather than the environment's
-    (very wide, default 1e6 rad/s^3) u_max. ``u_limit`` is capped at the environment's bound.
+    (very wide, default 1e6 rad/s^3) u_max. ``u_limit`` (rad/s^3) is converted to the
+    environment's action units (divided by :func:`u_per_action`: a supply fraction on the RL
+    ids) and capped at the environment's bound; the attribute ``u_limit`` is that applied limit
+    in action units (``u_limit_resolved`` of a trained run).
     """
 
     def __init__(self, env: gym.Env, u_limit: float | None = None):
         super().__init__(env)
         inner = env.action_space
         bound = float(min(np.min(inner.high), -np.max(inner.low)))
-        u_limit = bound if u_limit is None else float(min(u_limit, bound))
-        if not u_limit > 0:
-            raise ValueError(f"u_limit must be > 0 (rad/s^3), got {u_limit!r}")
-        self.u_limit = u_limit
-        self.action_space = spaces.Box(-u_limit, u_limit, inner.shape, np.float32)
+        self.u_limit = scratch_action_limit(u_limit, _env_u_per_action(env), bound)
+        self.action_space = spaces.Box(-self.u_limit, self.u_limit, inner.shape, np.float32)
 
     def action(self, action):
         return np.clip(action, self.action_space.low, self.action_space.high)
+
+
+def scratch_action_limit(u_limit: float | None, per_action: float, bound: float) -> float:
+    """The from-scratch limit in action units: u_limit (rad/s^3) / per_action, capped at bound."""
+    if u_limit is not None and not (np.isfinite(u_limit) and u_limit > 0):
+        raise ValueError(f"u_limit must be finite and > 0 (rad/s^3), got {u_limit!r}")
+    limit = bound if u_limit is None else float(min(float(u_limit) / per_action, bound))
+    if not limit > 0:
+        raise ValueError(f"u_limit must be > 0 (rad/s^3), got {u_limit!r}")
+    return limit
 
 
 def make_rescaled_env(env: gym.Env, u_limit: float | None = None) -> gym.Env:
     """Agent action a in [-1, 1] -> u = a * u_limit (rad/s^3), for learning from scratch.
 
     ``RescaleAction(LimitActionSpace(env, u_limit), -1, 1)``; ``u_limit`` None uses the
-    environment's u_max; the applied limit is ``env.get_wrapper_attr("u_limit")``. Gymnasium's
+    environment's bound; the applied limit, in the environment's action units (u_limit / u_max
+    of the supply on the RL ids), is ``env.get_wrapper_attr("u_limit")``. Gymnasium's
     ``ClipAction`` is not stacked on top: since Gymnasium 1.0 it advertises an unbounded action
     space, which SAC/TD3 reject; clipping happens in :class:`LimitActionSpace` (a outside
     [-1, 1] maps outside [-u_limit, u_limit] and is clipped there, which is the same thing).
@@ -156,7 +199,8 @@ def make_rescaled_env(env: gym.Env, u_limit: float | None = None) -> gym.Env:
 
 
 def rescale_map(u_limit: float, shape: tuple[int, ...] = (1,)):
-    """The map of :func:`make_rescaled_env` as a function a -> u (float32, rad/s^3), built once.
+    """The map of :func:`make_rescaled_env` as a function a -> action (float32), built once;
+    ``u_limit`` is the applied limit in the environment's action units.
 
     Uses Gymnasium's own ``rescale_box`` so the arithmetic is that of ``RescaleAction``, then
     clips to [-u_limit, u_limit] as :class:`LimitActionSpace` does.
@@ -172,6 +216,6 @@ def rescale_map(u_limit: float, shape: tuple[int, ...] = (1,)):
 
 
 def rescale_action(a: np.ndarray, u_limit: float) -> np.ndarray:
-    """The map of :func:`make_rescaled_env` outside the wrapper stack (float32, rad/s^3);
+    """The map of :func:`make_rescaled_env` outside the wrapper stack (float32, action units);
     see :func:`rescale_map` (which builds it once for repeated calls)."""
     return rescale_map(u_limit, np.shape(a)[-1:] or (1,))(a)

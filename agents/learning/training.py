@@ -17,6 +17,10 @@ The training stack (``n_envs`` rows of one batched vector env,
       -> VecSelectObservation(drop obs_exclude)                  default drops t / T_j
       -> VecMonitor -> VecNormalize(obs, reward as configured)
 
+``scale`` and ``u_limit`` are rad/s^3; on an env whose action is a supply fraction (the RL
+ids) the wrappers divide them by its u_max (:func:`~agents.learning.residual.u_per_action`),
+and the base controller's u_base is then a supply fraction too (the task adapter's).
+
 The per-env stack of the same wrappers (:func:`agents.learning.envs.build_env`:
 ResidualActionWrapper or make_rescaled_env, SelectObservation) gives the same observations,
 rewards and episode ends row by row (tests/learning/test_vector_training.py); it supplies the

@@ -17,7 +17,10 @@ rows whose episode has just ended (the adapter resets them in the same step) are
 through ``episode_start``, so each row's controller state (eta_hat) starts afresh, as
 ``base_policy.reset`` does for a single env. :class:`VecFixedSeeds` resets an evaluation
 env with the same held-out seeds every time (:class:`~agents.learning.envs.FixedSeedCycle`
-for a batch: row i plays seed i). SB3 is imported at the top; reach this module lazily.
+for a batch: row i plays seed i). ``scale`` and ``u_limit`` are rad/s^3 and are converted to
+the env's action units (a supply fraction on the RL ids) by
+:func:`~agents.learning.residual.u_per_action`, as the single-env wrappers do.
+SB3 is imported at the top; reach this module lazily.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from agents.learning.config import train_run_config
 from agents.learning.envs import base_controller, eval_env_settings, feature_names
-from agents.learning.residual import rescale_map
+from agents.learning.residual import rescale_map, scratch_action_limit, u_per_action
 from agents.run_config import env_settings, make_env
 from predef_env import QuantizedElectromechVectorEnv
 from predef_env.sb3 import SB3VecEnvAdapter
@@ -43,6 +46,12 @@ __all__ = ["VecSelectObservation", "VecRescaleAction", "VecResidualAction", "Vec
 
 def _bound(space: spaces.Box) -> float:
     return float(np.max(np.abs(np.concatenate([space.low, space.high]))))
+
+
+def _u_max_and_per_action(venv: VecEnv) -> tuple[float, float]:
+    """The raw vector env's u_max (rad/s^3) and its rad/s^3 per unit action."""
+    u_max = float(venv.get_attr("u_max")[0])
+    return u_max, u_per_action(u_max, venv.get_attr("config")[0].action_units)
 
 
 class VecSelectObservation(VecEnvWrapper):
@@ -68,14 +77,13 @@ class VecSelectObservation(VecEnvWrapper):
 class VecRescaleAction(VecEnvWrapper):
     """a in [-1, 1] -> u = u_limit a (rad/s^3, clipped): :func:`make_rescaled_env` per batch.
 
-    ``u_limit`` None is the environment's bound; a larger one is capped at it.
+    ``u_limit`` None is the environment's bound; a larger one is capped at it. The attribute
+    ``u_limit`` is the applied limit in the env's action units (u_limit / u_max on the RL ids).
     """
 
     def __init__(self, venv: VecEnv, u_limit: float | None = None):
-        bound = _bound(venv.action_space)
-        self.u_limit = bound if u_limit is None else float(min(u_limit, bound))
-        if not self.u_limit > 0:
-            raise ValueError(f"u_limit must be > 0 (rad/s^3), got {u_limit!r}")
+        self.u_limit = scratch_action_limit(u_limit, _u_max_and_per_action(venv)[1],
+                                            _bound(venv.action_space))
         shape = venv.action_space.shape
         super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, shape, np.float32))
         # Built once: per call, rescale_action would build two Box spaces (a large share of
@@ -99,8 +107,10 @@ class VecResidualAction(VecEnvWrapper):
         venv: an SB3 VecEnv of the raw environment (raw observations, u in rad/s^3).
         base_policy: a :class:`~agents.policy.Policy` with a batched ``predict`` and
             ``episode_start`` row resets (every controller of :mod:`agents.control`).
-        scale: residual authority, rad/s^3 (> 0).
-        include_base_action_in_obs: append ``clip(u_base, -u_max, u_max) / base_obs_scale``;
+        scale: residual authority, rad/s^3 (> 0); the action gets ``action_scale = scale /
+            u_per_action`` (env action units: a supply fraction on the RL ids).
+        include_base_action_in_obs: append ``clip(u_base, -u_max, u_max) / base_obs_scale``
+            (u_base in rad/s^3);
             the terminal observation of an ended row gets its entry from a copy of the base
             policy (its own state stays that of the running episodes).
         base_obs_scale: divisor of the appended base action, rad/s^3.
@@ -112,9 +122,10 @@ class VecResidualAction(VecEnvWrapper):
             raise ValueError(f"scale must be finite and > 0 (rad/s^3), got {scale!r}")
         self.base_policy = base_policy
         self.scale = float(scale)
+        self.u_max, self.u_per_action = _u_max_and_per_action(venv)  # rad/s^3, per unit action
+        self.action_scale = self.scale / self.u_per_action
         self.include_base_action_in_obs = bool(include_base_action_in_obs)
         self.base_obs_scale = float(base_obs_scale)
-        self.u_max = _bound(venv.action_space)
         obs_space = venv.observation_space
         if self.include_base_action_in_obs:
             b = np.float32(self.u_max / self.base_obs_scale)
@@ -132,7 +143,8 @@ class VecResidualAction(VecEnvWrapper):
         return np.asarray(u, dtype=np.float64).reshape(self.num_envs, -1)
 
     def _extra(self, u_base: np.ndarray) -> np.ndarray:
-        return (np.clip(u_base, -self.u_max, self.u_max) / self.base_obs_scale).astype(np.float32)
+        u = np.clip(u_base * self.u_per_action, -self.u_max, self.u_max)
+        return (u / self.base_obs_scale).astype(np.float32)
 
     def _observe(self, obs: np.ndarray, starts: np.ndarray | None) -> np.ndarray:
         """Remember the raw observations; return what the agent sees."""
@@ -155,7 +167,7 @@ class VecResidualAction(VecEnvWrapper):
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
         u_base = self._u_base if self._u_base is not None else self._base_action(self._obs,
                                                                                  self._starts)
-        self.venv.step_async(u_base + self.scale * a)
+        self.venv.step_async(u_base + self.action_scale * a)
 
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()

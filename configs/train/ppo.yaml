@@ -17,6 +17,9 @@ eval:
   n_episodes: 3                  # held-out seeds 100000.. (full 40 s episodes)
 checkpoint_freq: 50000
 torch_threads: 1                 # shared 2-core machine
+# scratch.u_limit and residual.scale are rad/s^3 on every env; where the action is a supply fraction
+# (the RL ids) the wrappers and the loader divide them by the env's u_max = v0_max/(M L), 14953
+# rad/s^3 at 24 V (agents.learning.residual.u_per_action): 10000 -> 67 % of the supply.
 scratch:
   u_limit: 10000.0               # rad/s^3 (~16 V); a = +-1 -> u = +-u_limit
 residual:

@@ -16,6 +16,9 @@ eval:
   n_episodes: 3
 checkpoint_freq: 10000
 torch_threads: 1
+# scratch.u_limit and residual.scale are rad/s^3 on every env; where the action is a supply fraction
+# (the RL ids) the wrappers and the loader divide them by the env's u_max = v0_max/(M L), 14953
+# rad/s^3 at 24 V (agents.learning.residual.u_per_action): 10000 -> 67 % of the supply.
 scratch:
   u_limit: 10000.0               # rad/s^3
 residual:
