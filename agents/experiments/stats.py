@@ -10,7 +10,8 @@ and references, :func:`agents.experiments.evaluate.episode_seeds`) or the Monte 
   resampled within each stratum and the strata resampled, so that a one-run analytic row still
   gets the interval of its start states). Aggregates: :data:`AGGREGATES` (``iqm``: the
   interquartile mean of all entries; ``iqm_of_run_means``: the IQM over runs of each run's
-  mean over strata, the one for 0/1 entries such as "settled by T_j"; ``mean``).
+  mean over strata, the one for 0/1 entries such as "settled by T_j", whose interval
+  resamples whole runs (a single run: its strata); ``mean``).
 * :func:`probability_of_improvement`: P(X > Y) of rliable (the Mann-Whitney statistic per
   stratum, averaged over strata) with its bootstrap interval.
 * :func:`performance_profiles`: the fraction of entries above each tau, with intervals.
@@ -125,9 +126,17 @@ def interval_estimates(scores: Mapping[str, Any], aggregate: str = "iqm", reps: 
     func = AGGREGATES[aggregate]
     out = {}
     for k, m in mats.items():  # one call per policy: each gets the same seeded resamples
+        f, task_bootstrap = func, m.shape[1] > 1
+        if aggregate == "iqm_of_run_means":
+            # a run's mean needs the run whole: resample runs (rows) of the run means; a single
+            # run gets the interval of its mean over resampled strata
+            if m.shape[0] > 1:
+                m, f, task_bootstrap = m.mean(axis=1, keepdims=True), iqm, False
+            else:
+                f = _mean
         with _seeded(seed) as rs:
             points, cis = library.get_interval_estimates(
-                {k: m}, lambda x: np.array([func(x)]), reps=reps, task_bootstrap=m.shape[1] > 1,
+                {k: m}, lambda x, f=f: np.array([f(x)]), reps=reps, task_bootstrap=task_bootstrap,
                 random_state=rs)
         out[k] = Estimate(points[k][0], cis[k][0, 0], cis[k][1, 0])
     return out

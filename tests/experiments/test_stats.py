@@ -38,6 +38,14 @@ def test_one_run_rows_get_the_interval_of_their_strata():
     assert tuple(const) == (1.0, 1.0, 1.0)
 
 
+def test_iqm_of_run_means_resamples_whole_runs():
+    # 5 runs: two never settle, three settle 95-100 %; the IQM of run means drops one each side
+    m = np.array([[0.0] * 10, [0.0] * 10, [1.0] * 9 + [0.0], [1.0] * 10, [1.0] * 10])
+    est = stats.interval_estimates({"a": m}, "iqm_of_run_means", reps=REPS)["a"]
+    assert est.point == pytest.approx((0.0 + 0.9 + 1.0) / 3)
+    assert est.low <= est.point <= est.high
+
+
 def test_probability_of_improvement_of_a_dominating_policy():
     y = np.zeros((1, 6))
     assert stats.probability_of_improvement(y + 1.0, y, reps=REPS).point == pytest.approx(1.0)

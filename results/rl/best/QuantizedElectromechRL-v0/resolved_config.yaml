@@ -15,8 +15,9 @@ normalize:
   clip_reward: 10.0
 eval:
   freq: 20000
-  n_episodes: 3
-checkpoint_freq: 50000
+  n_episodes: 5
+  plateau_fraction: 0.2
+checkpoint_freq: 100000
 torch_threads: 1
 scratch:
   u_limit: 10000.0
@@ -29,30 +30,30 @@ residual:
   hyperparams: {}
 config_path: configs/train/ppo.yaml
 residual_agent: false
-seed: 0
-timesteps: 60000
+seed: 3
+timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
   n_steps: 64
-  batch_size: 128
-  n_epochs: 20
-  learning_rate: 0.0019625245852390133
-  gamma: 0.95
-  gae_lambda: 0.9
-  clip_range: 0.3
-  ent_coef: 2.668187524237041e-08
-  vf_coef: 0.4146619399905236
-  max_grad_norm: 1.0
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
   policy_kwargs:
     net_arch:
       pi:
-      - 256
-      - 256
+      - 64
+      - 64
       vf:
-      - 256
-      - 256
-    activation_fn: relu
-    log_std_init: -3.9248407982545794
+      - 64
+      - 64
+    activation_fn: tanh
+    log_std_init: -1.0
 env_resolved:
   plant: dawson1994
   quantizer:
@@ -166,9 +167,12 @@ eval_seeds:
 - 100000
 - 100001
 - 100002
-eval_episodes: 3
+- 100003
+- 100004
+eval_episodes: 5
 versions:
   stable_baselines3: 2.9.2
   torch: 2.13.0+cpu
   gymnasium: 1.4.0
 u_limit_resolved: 1.0
+backend: sb3
