@@ -147,22 +147,10 @@ class QuantizedElectromechEnv(gym.Env):
     the queue is not observed). ``action_units="supply_fraction"`` (needs ``v0_max``) makes
     the action v0 / v0_max, u = a v0_max / (M L) of the true plant.
 
-    End penalties (charged on the step that ends an episode early; a step that diverges
-    beyond a limit pays the divergence penalty only):
-
-    ===================================  ================================  ===================
-    key                                  charged when                      default (RL ids)
-    ===================================  ================================  ===================
-    ``reward.divergence_penalty``        the state diverges (on top of     100 ("remaining")
-                                         the clipped tracking cost)
-    ``constraints.termination_penalty``  constraint_mode "terminate" and   110 ("remaining")
-                                         a value beyond its hard limit
-    ===================================  ================================  ===================
-
-    Each is a number >= 0 or ``"remaining"``: (steps left to ``t_final``) x
-    :attr:`worst_step_cost` (the most a continued step can cost, 1.11 on RL-v0, 1.38 on
-    Robust), gym-electric-motor's "worst reward for the rest of the horizon": no policy
-    raises its return, discounted or not, by ending an episode early.
+    End penalties ``reward.divergence_penalty`` (default 100) and
+    ``constraints.termination_penalty`` (110): a number, or ``"remaining"`` (the RL ids): the
+    steps left to ``t_final`` x :attr:`worst_step_cost`, so ending early never pays
+    (:func:`predef_env.step_terms.end_penalty`, table in :mod:`predef_env.step_terms`).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 100}  # 1/dt at the default dt
@@ -236,8 +224,9 @@ class QuantizedElectromechEnv(gym.Env):
         if cfg.normalize_obs:
             high = high / self.obs_scale
         self._obs_high = high.astype(np.float32)
-        # The end penalties "remaining" charge the steps left to t_final at this cost.
-        self._worst_step_cost = worst_step_cost(
+        # The most a step that does not end the episode costs (step_terms.worst_step_cost): the
+        # end penalties "remaining" charge it for every step left to t_final.
+        self.worst_step_cost: float = worst_step_cost(
             cfg.reward, self.u_max * q_max,
             cfg.constraints.penalty if self.constraint_mode != "off" else 0.0)
         self.observation_space = spaces.Box(-self._obs_high, self._obs_high, (len(names),),
@@ -280,14 +269,6 @@ class QuantizedElectromechEnv(gym.Env):
     def integrator(self) -> HeldInputIntegrator:
         """The held-input integrator of this episode's plant."""
         return self._integrator
-
-    @property
-    def worst_step_cost(self) -> float:
-        """The most a step that does not end the episode costs (``step_terms.worst_step_cost``).
-
-        The end penalties ``"remaining"`` charge it for every step left to t_final.
-        """
-        return self._worst_step_cost
 
     @property
     def action_bound(self) -> float:
@@ -393,7 +374,7 @@ class QuantizedElectromechEnv(gym.Env):
             cc = self.config.constraints
             reward, terminated = constrained_reward(
                 reward, terminated, info, self.constraint_mode, cc,
-                end_penalty(cc.termination_penalty, steps_left, self._worst_step_cost))
+                end_penalty(cc.termination_penalty, steps_left, self.worst_step_cost))
             reward, terminated = float(reward), bool(terminated)
         truncated = self._k >= self.n_steps and not terminated
         self._episode_over = bool(terminated or truncated)
@@ -416,7 +397,7 @@ class QuantizedElectromechEnv(gym.Env):
         rc = self.config.reward
         return float(task_reward(e, u, t, diverged, rc, self.T,
                                  end_penalty(rc.divergence_penalty, steps_left,
-                                             self._worst_step_cost)))
+                                             self.worst_step_cost)))
 
     def _observation(self, yr: list[float], diverged: bool = False) -> np.ndarray:
         x = self._x

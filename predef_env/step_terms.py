@@ -8,6 +8,23 @@ the same numbers: :func:`task_reward` (the default reward), :func:`worst_step_co
 :func:`load_disturbance` (d on x2) and :func:`episode_constants` / :func:`max_q_factor`
 (per-episode constants of the true plant). Units as in :mod:`predef_env.env`: t in s, e in
 rad, u and Q(u) in rad/s^3, d in rad/s^2.
+
+End penalties (charged on the step that ends an episode early; a step that diverges beyond
+a limit pays the divergence penalty only):
+
+===================================  ================================  ===================
+key                                  charged when                      default (RL ids)
+===================================  ================================  ===================
+``reward.divergence_penalty``        the state diverges (on top of     100 ("remaining")
+                                     the clipped tracking cost)
+``constraints.termination_penalty``  constraint_mode "terminate" and   110 ("remaining")
+                                     a value beyond its hard limit
+===================================  ================================  ===================
+
+Each is a number >= 0 or ``"remaining"``: (steps left to ``t_final``) x
+:func:`worst_step_cost` (the most a continued step can cost: 1.11 on RL-v0, 1.38 on
+Robust), gym-electric-motor's "worst reward for the rest of the horizon": no policy raises
+its return, discounted or not, by ending an episode early.
 """
 
 from __future__ import annotations
