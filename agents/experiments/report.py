@@ -419,9 +419,7 @@ def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path 
             "probability of improvement over the tuned analytic controller on the same episodes. "
             f"An episode ended early (a physical limit, divergence) counts at the IAE cap {IAE_CAP:.1f} "
             "rad s; its normalised score is the official one (`predef_env.normalized_score` of its "
-            "return), which charges the termination penalty only: a policy that ends every episode "
-            "within a second can score above a full-length mediocre one, so read the score with the "
-            "ended-early column.", ""]
+            "return, with the RL ids' end penalty for the steps left).", ""]
     for task in RL_TASKS:
         if any(r.task == task for r in rows):
             body += _table(rows, st, task)
