@@ -2,7 +2,8 @@
 
 ``predef report --results results/rl/verdict [--results DIR ...] --out docs/`` collects
 
-* **learned runs**: the rows of ``DIR/results.csv`` (a ``predef sweep`` table), or, for a folder
+* **learned runs**: the rows of ``DIR/results.csv`` (a ``predef sweep`` table; each also as
+  "AGENT [best]", its EvalCallback best model copied to ``<run>/best/``), or, for a folder
   without one, every run directory below it (a ``predef train`` output: ``model.zip`` and
   ``resolved_config.yaml``);
 * **analytic rows**: paper, tuned, classical, PID and oracle (``configs/controller/*.yaml``) on
@@ -100,6 +101,22 @@ def _train_summary(run_dir: Path) -> dict[str, Any]:
     return read_json(f) if f.exists() else {}
 
 
+def _best_model_dir(run_dir: Path) -> Path | None:
+    """``run_dir/best/``: the EvalCallback's best model as a model directory (``model.zip`` =
+    ``best_model.zip``, its VecNormalize statistics, the run's resolved config), made once."""
+    src = run_dir / "best_model.zip"
+    if not src.exists():
+        return None
+    best = run_dir / "best"
+    if not (best / "model.zip").exists():
+        best.mkdir(exist_ok=True)
+        shutil.copy2(src, best / "model.zip")
+        if (run_dir / "vecnormalize_best.pkl").exists():
+            shutil.copy2(run_dir / "vecnormalize_best.pkl", best / "vecnormalize.pkl")
+        shutil.copy2(run_dir / "resolved_config.yaml", best / "resolved_config.yaml")
+    return best
+
+
 def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
     """Learned runs of each ``results`` folder (its results.csv, else the run dirs below it)."""
     import yaml
@@ -117,6 +134,10 @@ def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
                     runs.append(PolicyRun(row["task"], row["agent"], int(row["seed"]), run_dir,
                                           str(run_dir), None, int(row["budget"]),
                                           int(row["timesteps"]), s.get("stopped_by")))
+                    best = _best_model_dir(run_dir)
+                    if best is not None:  # the EvalCallback's best model, a row of its own
+                        runs.append(dataclasses.replace(runs[-1], agent=f"{row['agent']} [best]",
+                                                        run_dir=best, policy_spec=str(best)))
             continue
         # outside a sweep table every run is its own row, named by its budget and folder
         for cfg_file in sorted(folder.rglob("resolved_config.yaml")):
