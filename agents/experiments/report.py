@@ -29,7 +29,6 @@ Statistics: :mod:`agents.experiments.stats`.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import math
 import shutil
@@ -40,183 +39,31 @@ from typing import Any
 import numpy as np
 
 from agents.cli import command
-from agents.paths import CONFIG_DIR, PROJECT_ROOT
+from agents.experiments.policy_runs import (
+    ANALYTIC,
+    EPISODES,
+    FULL_EPISODE_S,
+    IAE_CAP,
+    MC_STARTS,
+    RL_TASKS,
+    SEED,
+    PolicyRun,
+    analytic_runs,
+    eval_curve,
+    find_runs,
+    load_evaluation,
+    rel_path,
+    short_task,
+)
+from agents.paths import PROJECT_ROOT
 from predef_env.config import ConfigError
 
-__all__ = ["ANALYTIC", "PolicyRun", "find_runs", "analytic_runs", "load_evaluation", "report",
-           "targets", "MARK_BEGIN", "MARK_END"]
+__all__ = ["report", "targets", "MARK_BEGIN", "MARK_END"]
 
-RL_TASKS = ("predef_env/QuantizedElectromechRL-v0", "predef_env/QuantizedElectromechRL-Robust-v0")
-ANALYTIC = ("paper", "tuned", "classical", "pid", "oracle")
-EPISODES, MC_STARTS, SEED = 20, 1000, 0
+
 MARK_BEGIN, MARK_END = "<!-- predef report: begin -->", "<!-- predef report: end -->"
 MAX_ERROR_TARGET = 0.01  # rad, issue 12 item 5
 PROFILE_TAUS = np.linspace(0.0, 110.0, 111)
-FULL_EPISODE_S = 40.0  # the RL ids' episode length
-IAE_CAP = FULL_EPISODE_S * math.pi  # rad s: what an episode ended early (limit, divergence) counts
-
-
-@dataclasses.dataclass
-class PolicyRun:
-    """One trained run or one analytic controller on one task."""
-
-    task: str  # registered id
-    agent: str  # ppo, sac_res_tuned, ..., or an analytic name
-    seed: int | None
-    run_dir: Path  # where its evaluation/ and montecarlo/ are stored
-    policy_spec: str  # for predef evaluate --policy
-    run_config: str | None  # None: the model directory's own
-    budget: int | None = None
-    timesteps: int | None = None
-    stopped_by: str | None = None
-
-    @property
-    def learned(self) -> bool:
-        return self.agent not in ANALYTIC
-
-
-def _short(task: str) -> str:
-    return task.split("/")[-1]
-
-
-def _rel(path: Path) -> str:
-    try:
-        return str(Path(path).resolve().relative_to(PROJECT_ROOT))
-    except ValueError:
-        return str(path)
-
-
-def _agent_name(resolved: dict[str, Any]) -> str:
-    algo = resolved["algo"]
-    if not resolved.get("residual_agent"):
-        return algo
-    ctrl = Path(str(resolved.get("controller") or "paper")).stem
-    return f"{algo}_res" + ("" if ctrl == "paper" else f"_{ctrl}")
-
-
-def _train_summary(run_dir: Path) -> dict[str, Any]:
-    from agents.outputs import read_json
-
-    f = run_dir / "train_summary.json"
-    return read_json(f) if f.exists() else {}
-
-
-def _best_model_dir(run_dir: Path) -> Path | None:
-    """``run_dir/best/``: the EvalCallback's best model as a model directory (``model.zip`` =
-    ``best_model.zip``, its VecNormalize statistics, the run's resolved config), made once."""
-    src = run_dir / "best_model.zip"
-    if not src.exists():
-        return None
-    best = run_dir / "best"
-    if not (best / "model.zip").exists():
-        best.mkdir(exist_ok=True)
-        shutil.copy2(src, best / "model.zip")
-        if (run_dir / "vecnormalize_best.pkl").exists():
-            shutil.copy2(run_dir / "vecnormalize_best.pkl", best / "vecnormalize.pkl")
-        shutil.copy2(run_dir / "resolved_config.yaml", best / "resolved_config.yaml")
-    return best
-
-
-def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
-    """Learned runs of each ``results`` folder (its results.csv, else the run dirs below it)."""
-    import yaml
-
-    runs = []
-    for folder in map(Path, results):
-        if not folder.is_dir():
-            raise ConfigError(f"--results {folder}: no such folder")
-        table = folder / "results.csv"
-        if table.exists():
-            with table.open() as fh:
-                for row in csv.DictReader(fh):
-                    run_dir = PROJECT_ROOT / row["run_dir"]
-                    s = _train_summary(run_dir)
-                    runs.append(PolicyRun(row["task"], row["agent"], int(row["seed"]), run_dir,
-                                          str(run_dir), None, int(row["budget"]),
-                                          int(row["timesteps"]), s.get("stopped_by")))
-                    best = _best_model_dir(run_dir)
-                    if best is not None:  # the EvalCallback's best model, a row of its own
-                        runs.append(dataclasses.replace(runs[-1], agent=f"{row['agent']} [best]",
-                                                        run_dir=best, policy_spec=str(best)))
-            continue
-        # outside a sweep table every run is its own row, named by its budget and folder
-        for cfg_file in sorted(folder.rglob("resolved_config.yaml")):
-            run_dir = cfg_file.parent
-            if not (run_dir / "model.zip").exists():
-                continue
-            resolved = yaml.safe_load(cfg_file.read_text())
-            task = (resolved.get("run_config_resolved") or {}).get("env_id")
-            if task not in RL_TASKS:
-                continue
-            s = _train_summary(run_dir)
-            name = f"{_agent_name(resolved)}@{int(resolved['timesteps']) // 1000}k:{run_dir.name}"
-            runs.append(PolicyRun(task, name, int(resolved["seed"]), run_dir,
-                                  str(run_dir), None, int(resolved["timesteps"]),
-                                  s.get("timesteps"), s.get("stopped_by")))
-    return runs
-
-
-def analytic_runs(root: str | Path, tasks: Sequence[str] = RL_TASKS) -> list[PolicyRun]:
-    """The analytic rows of each task, stored under ``root/<task>/<name>/``."""
-    from agents.learning.tune import TASK_RUN_CONFIGS
-
-    return [PolicyRun(task, name, None, Path(root) / _short(task) / name,
-                      str(CONFIG_DIR / "controller" / f"{name}.yaml"), str(TASK_RUN_CONFIGS[task]))
-            for task in tasks for name in ANALYTIC]
-
-
-def _read_episodes(path: Path) -> dict[str, np.ndarray]:
-    with path.open() as fh:
-        rows = list(csv.DictReader(fh))
-    keys = ("return", "normalized_score", "iae", "max_abs_error_after_T", "settled_by_T", "duration")
-    out = {}
-    for k in keys:
-        vals = []
-        for r in rows:
-            v = r.get(k, "nan")
-            vals.append(float({"True": 1, "False": 0}.get(v, v)) if v != "" else math.nan)
-        out[k] = np.array(vals)
-    return out
-
-
-def load_evaluation(run: PolicyRun, compute: bool = True) -> dict[str, Any]:
-    """The stored evaluation and Monte Carlo of ``run`` (computed first when missing)."""
-    from agents.experiments.evaluate import evaluate
-    from agents.experiments.montecarlo import montecarlo
-    from agents.outputs import read_json
-
-    ev_dir, mc_dir = run.run_dir / "evaluation", run.run_dir / "montecarlo"
-    if not (ev_dir / "episodes.csv").exists():
-        if not compute:
-            raise ConfigError(f"{_rel(ev_dir)} is missing (run without --no-compute to make it)")
-        evaluate(run.policy_spec, run.run_config, episodes=EPISODES, seed=SEED, out=ev_dir,
-                 overwrite=True)
-    if not (mc_dir / "summary.json").exists():
-        if not compute:
-            raise ConfigError(f"{_rel(mc_dir)} is missing (run without --no-compute to make it)")
-        montecarlo(run.run_config, n=MC_STARTS, seed=SEED, out=mc_dir, policy_spec=run.policy_spec,
-                   plots=False, overwrite=True)
-    mc = read_json(mc_dir / "summary.json")
-    ts = np.array(mc["settling_times"], dtype=float)
-    maxerr = np.array(mc["max_abs_error_after_T"], dtype=float)
-    from predef_env import normalized_score
-
-    episodes = _read_episodes(ev_dir / "episodes.csv")
-    # from the stored returns and today's reference returns (a new anchor needs no re-evaluation)
-    episodes["normalized_score"] = np.array([normalized_score(run.task, r) for r in episodes["return"]])
-    return {"episodes": episodes,
-            "mc_settled": (ts <= float(mc["predefined_time"])).astype(float),
-            "mc_max_error": maxerr, "mc_diverged": int(mc["diverged"]), "mc_n": int(mc["n"])}
-
-
-def _curve(run: PolicyRun) -> tuple[np.ndarray, np.ndarray] | None:
-    from predef_env import normalized_score
-
-    f = run.run_dir / "evaluations.npz"
-    if not run.learned or not f.exists():
-        return None
-    d = np.load(f)
-    return d["timesteps"], np.array([normalized_score(run.task, r) for r in d["results"].mean(axis=1)])
 
 
 # --- aggregation ---------------------------------------------------------------------------------
@@ -290,7 +137,7 @@ def _fmt(x: float) -> str:
 
 
 def _table(rows: list[Row], st: dict, task: str) -> list[str]:
-    lines = [f"### {_short(task)}", "",
+    lines = [f"### {short_task(task)}", "",
              "| policy | runs | env steps (budget; stopped by) | normalised score, IQM [95 % CI] | "
              "IAE (rad s), IQM [95 % CI] | settled by T_j (MC, 1000), IQM [95 % CI] | "
              "worst max\\|e\\| after T_j (MC, rad) | episodes ended early (of 20 x runs) | "
@@ -371,12 +218,12 @@ def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:
             continue
         scores = {r.agent: r.matrix("normalized_score") for r in trs}
         prof, cis = stats.performance_profiles(scores, PROFILE_TAUS, reps=min(reps, 500))
-        f = fig_dir / f"profile_{_short(task)}.png"
-        plot_performance_profiles(prof, cis, PROFILE_TAUS, f, f"{_short(task)}: normalised score profile")
+        f = fig_dir / f"profile_{short_task(task)}.png"
+        plot_performance_profiles(prof, cis, PROFILE_TAUS, f, f"{short_task(task)}: normalised score profile")
         files.append(f)
         curves = {}
         for r in trs:
-            cs = [c for c in map(_curve, r.runs) if c is not None]
+            cs = [c for c in map(eval_curve, r.runs) if c is not None]
             if not cs:
                 continue
             n = max(len(c[0]) for c in cs)
@@ -386,10 +233,11 @@ def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:
             point, band = stats.learning_curve(m, reps=min(reps, 500))
             curves[f"{r.agent} ({len(cs)} runs)"] = (t, point, band)
         if curves:
-            f = fig_dir / f"learning_curves_{_short(task)}.png"
-            plot_learning_curves(curves, f, f"{_short(task)}: EvalCallback normalised score, IQM over runs")
+            f = fig_dir / f"learning_curves_{short_task(task)}.png"
+            plot_learning_curves(curves, f,
+                                 f"{short_task(task)}: EvalCallback normalised score, IQM over runs")
             files.append(f)
-    return [_rel(f) for f in files]
+    return [rel_path(f) for f in files]
 
 
 def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
@@ -400,10 +248,10 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
                   float(np.mean(e["episodes"]["normalized_score"])), run, e)
                  for r in rows if r.task == task and r.learned for run, e in zip(r.runs, r.evals)]
         if not cands:
-            lines.append(f"* {_short(task)}: no learned run yet")
+            lines.append(f"* {short_task(task)}: no learned run yet")
             continue
         neg_ended, score, run, _ = max(cands, key=lambda c: (c[0], c[1]))
-        dest = best_root / _short(task)
+        dest = best_root / short_task(task)
         if dest.exists():
             shutil.rmtree(dest)
         dest.mkdir(parents=True)
@@ -413,7 +261,8 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
                 shutil.copy2(run.run_dir / name, dest / name)
         for sub in ("evaluation", "montecarlo"):
             shutil.copytree(run.run_dir / sub, dest / sub)
-        lines.append(f"* {_short(task)}: `{_rel(dest)}` = `{_rel(run.run_dir)}` ({run.agent}, seed "
+        lines.append(f"* {short_task(task)}: `{rel_path(dest)}` = `{rel_path(run.run_dir)}` "
+                     f"({run.agent}, seed "
                      f"{run.seed}, {run.timesteps} env steps of a {run.budget} budget), mean "
                      f"normalised score {score:.1f} over the 20 evaluation episodes, {-neg_ended} "
                      "of them ended early")
@@ -428,10 +277,10 @@ def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path 
     runs = analytic_runs(analytic) + find_runs(results)
     rows = _rows(runs, compute)
     st = _stats(rows, reps)
-    cmd = ("predef report " + " ".join(f"--results {_rel(Path(r))}" for r in results)
-           + f" --out {_rel(out)}" + (f" --best {_rel(Path(best))}" if best else ""))
+    cmd = ("predef report " + " ".join(f"--results {rel_path(Path(r))}" for r in results)
+           + f" --out {rel_path(out)}" + (f" --best {rel_path(Path(best))}" if best else ""))
     body = [f"Generated by `{cmd}` from the committed results (analytic rows: "
-            f"`{_rel(analytic)}`; each policy's `evaluation/` = `predef evaluate` {EPISODES} "
+            f"`{rel_path(analytic)}`; each policy's `evaluation/` = `predef evaluate` {EPISODES} "
             f"episodes, seed {SEED}, and `montecarlo/` = `predef montecarlo --n {MC_STARTS} --seed "
             f"{SEED}`). IQM and 95 % stratified-bootstrap intervals (rliable, {reps} resamples; runs "
             "resampled within each start state and the start states resampled); the settled "

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
+from agents.experiments import policy_runs
 from agents.experiments import report as rep
 from predef_env.config import ConfigError
 from predef_env.tasks import reference_returns
@@ -128,6 +129,6 @@ def test_committed_analytic_rows_reproduce(task, name, tmp_path):
     run = next(r for r in rep.analytic_runs(COMMITTED, [task]) if r.agent == name)
     stored = rep.load_evaluation(run, compute=False)["episodes"]
     evaluate(run.policy_spec, run.run_config, episodes=2, seed=rep.SEED, out=tmp_path / "ev")
-    fresh = rep._read_episodes(tmp_path / "ev" / "episodes.csv")
+    fresh = policy_runs.read_episodes(tmp_path / "ev" / "episodes.csv")
     for key in ("return", "iae", "duration"):
         np.testing.assert_allclose(fresh[key], stored[key][:2], rtol=1e-9, err_msg=key)

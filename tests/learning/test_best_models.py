@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from agents.experiments import policy_runs
 from agents.experiments import report as rep
 from agents.paths import PROJECT_ROOT
 
@@ -22,9 +23,9 @@ def test_every_rl_task_with_a_learned_run_has_a_best_model():
 def test_stored_evaluation_of_the_best_model_reproduces(best, tmp_path):
     from agents.experiments.evaluate import evaluate
 
-    stored = rep._read_episodes(best / "evaluation" / "episodes.csv")
+    stored = policy_runs.read_episodes(best / "evaluation" / "episodes.csv")
     n = len(stored["return"])
     evaluate(str(best), None, episodes=n, seed=rep.SEED, out=tmp_path / "ev")  # its own config
-    fresh = rep._read_episodes(tmp_path / "ev" / "episodes.csv")
+    fresh = policy_runs.read_episodes(tmp_path / "ev" / "episodes.csv")
     for key in ("return", "iae", "max_abs_error_after_T", "duration"):
         np.testing.assert_allclose(fresh[key], stored[key], rtol=1e-9, atol=1e-12, err_msg=key)
