@@ -7,6 +7,9 @@ algorithm x task x residual base x budget x seed::
     study: verdict                  # Optuna study name (default: the file's stem)
     out: runs/sweeps/verdict        # run directories OUT/<group>/<agent>_s<seed>, results.csv
     heartbeat: 60                   # s between a running point's liveness records
+    order: grid                     # run order: grid (blocks as written) or seed (every
+                                    # point's seed 0 first, then seed 1, ...: a grid cut short
+                                    # by a session has all configurations at a few seeds)
     set: {eval.freq: 20000}         # dotted train-config overrides for every point
     blocks:
       - group: RL-v0                # default: the task's short name
@@ -73,7 +76,8 @@ __all__ = ["BASES", "GridPoint", "load_grid", "sweep", "sweep_status"]
 # residual base name -> controller YAML ("none": from scratch)
 BASES: dict[str, Path | None] = {"none": None, "paper": CONFIG_DIR / "controller" / "paper.yaml",
                                  "tuned": CONFIG_DIR / "controller" / "tuned.yaml"}
-_GRID_KEYS = ("study", "out", "heartbeat", "set", "env", "description", "blocks")
+_GRID_KEYS = ("study", "out", "heartbeat", "order", "set", "env", "description", "blocks")
+ORDERS = ("grid", "seed")
 _BLOCK_KEYS = ("group", "algo", "task", "base", "timesteps", "seed", "config", "set", "algo_set",
                "base_set", "env")
 MAX_RETRY = 3
@@ -169,6 +173,9 @@ def load_grid(path: str | Path, out: str | Path | None = None) -> Grid:
     heartbeat = int(data.get("heartbeat", 60))
     if heartbeat <= 0:
         raise ConfigError(f"grid {path}: heartbeat must be > 0 s, got {heartbeat}")
+    order = data.get("order", "grid")
+    if order not in ORDERS:
+        raise ConfigError(f"grid {path}: order must be one of {list(ORDERS)}, got {order!r}")
     points: dict[str, GridPoint] = {}
     for i, block in enumerate(blocks):
         where = f"grid {path}: blocks[{i}]"
@@ -182,10 +189,13 @@ def load_grid(path: str | Path, out: str | Path | None = None) -> Grid:
             if p.key in points:
                 raise ConfigError(f"{where}: point {p.key!r} appears twice (give blocks a group)")
             points[p.key] = p
+    ordered = list(points.values())
+    if order == "seed":  # stable: within a seed, the points keep the grid's order
+        ordered.sort(key=lambda p: p.seed)
     out_dir = Path(out) if out is not None else Path(data.get("out") or f"runs/sweeps/{path.stem}")
     if not out_dir.is_absolute():
         out_dir = PROJECT_ROOT / out_dir if out is None else out_dir.resolve()
-    return Grid(path, str(data.get("study") or path.stem), out_dir, heartbeat, tuple(points.values()))
+    return Grid(path, str(data.get("study") or path.stem), out_dir, heartbeat, tuple(ordered))
 
 
 def _block_points(block: Mapping[str, Any], grid: Mapping[str, Any], base_dir: Path, where: str):

@@ -46,6 +46,19 @@ def test_shipped_grids_load():
     assert len(load_grid(ROOT / "configs/sweeps/rl_experiments.yaml").points) == 63
 
 
+def test_order_seed_runs_every_configuration_before_the_next_seed(tmp_path):
+    path = _grid(tmp_path, seeds=(0, 1, 2))
+    data = yaml.safe_load(path.read_text())
+    data["blocks"].append({**data["blocks"][0], "group": "other"})
+    path.write_text(yaml.safe_dump(data))
+    grid_order = [(p.group, p.seed) for p in load_grid(path).points]
+    assert grid_order == [(g, s) for g in ("dawson1994", "other") for s in (0, 1, 2)]
+    data["order"] = "seed"
+    path.write_text(yaml.safe_dump(data))
+    assert [(p.group, p.seed) for p in load_grid(path).points] == \
+        [(g, s) for s in (0, 1, 2) for g in ("dawson1994", "other")]
+
+
 @pytest.mark.parametrize("change, message", [
     ({"bogus": 1}, "unknown key"),
     ({"blocks": [{"algo": "ppo", "task": "configs/dawson1994.yaml", "timesteps": 10, "seed": 0, "sede": 1}]},
@@ -53,6 +66,7 @@ def test_shipped_grids_load():
     ({"set": {"hyperparams.not_an_arg": 1}}, "unknown hyperparameter(s) ['not_an_arg']"),
     ({"blocks": [{"algo": "ppo", "task": "configs/dawson1994.yaml", "timesteps": 0, "seed": 0}]},
      "timesteps must be positive"),
+    ({"order": "random"}, "order must be one of ['grid', 'seed']"),
     ({"blocks": [{"algo": "a2c", "task": "configs/dawson1994.yaml", "timesteps": 10, "seed": 0}]},
      "algo must be one of"),
 ])
