@@ -100,6 +100,52 @@ class _LevelTable:
         return self.array[np.clip(i, 0, None)]
 
 
+class _ThresholdIndex:
+    """count(t_i < a) for sorted thresholds t and a >= 0, exactly, without a binary search.
+
+    For non-negative floats the bit pattern (as int64) is monotone in the value, so its top
+    bits ``key = bits >> shift`` cut [0, inf) into buckets of consecutive floats. With a
+    shift at which no two thresholds share a bucket, ``base[b]`` = count(t_i below bucket b)
+    and count(t_i < a) = base[b] + (a > t[base[b]]) for a in bucket b. Two table lookups
+    and a comparison per value, where ``np.searchsorted`` makes a dozen unpredictable
+    branches.
+    """
+
+    MAX_BUCKETS = 1 << 16
+
+    def __init__(self, thr: np.ndarray, shift: int, key0: int, base: np.ndarray):
+        self.thr, self.shift, self.key0, self.base = thr, shift, key0, base
+        self.last = base.size - 1
+
+    @classmethod
+    def build(cls, thr: np.ndarray) -> _ThresholdIndex | None:
+        """The index of the finite thresholds (None where no table of MAX_BUCKETS serves)."""
+        thr = thr[np.isfinite(thr)]
+        if thr.size < 2 or thr[0] <= 0.0:
+            return None
+        bits = thr.view(np.int64)
+        for shift in range(48, 20, -2):  # coarsest buckets that separate all thresholds
+            keys = bits >> shift
+            size = int(keys[-1] - keys[0]) + 1
+            if size > cls.MAX_BUCKETS:
+                return None
+            if np.all(keys[1:] > keys[:-1]):
+                key0 = int(keys[0])
+                base = np.searchsorted(keys, key0 + np.arange(size), side="left")
+                return cls(thr, shift, key0, base)
+        return None
+
+    def count(self, a: np.ndarray) -> np.ndarray:
+        """count(t_i < a) for a (n,) >= 0 (not NaN); int64 (n,)."""
+        b = a.view(np.int64) >> self.shift
+        b -= self.key0
+        np.maximum(b, 0, out=b)
+        np.minimum(b, self.last, out=b)
+        c = self.base.take(b)
+        c += a > self.thr.take(c)
+        return c
+
+
 class Quantizer:
     """A stateful map from the controller's u to the applied Q(u), called once per sample.
 
@@ -205,6 +251,14 @@ class HysteresisQuantizer(Quantizer):
         with np.errstate(invalid="ignore"):
             thr[2::2] = u[2:n + 2] / (1.0 + self.kappa)
         self._thr, self._thr_list, self._n_thr = thr, thr.tolist(), n
+        # The batch path's tables: count(t < a) by the float's top bits, and the magnitude of
+        # every code the thresholds reach (0..2n+1), computed as level() computes it.
+        self._thr_index = _ThresholdIndex.build(thr)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lev = np.zeros(2 * n + 2)
+            lev[1::2] = u[1:n + 2]
+            lev[2::2] = u[1:n + 1] * (1.0 + self.kappa)
+        self._code_level = lev
 
     def interval(self, a: float) -> int:
         """Interval index j with t_j < a <= t_{j+1} (j = 0 on [t_0, t_1], -1 below t_0)."""
@@ -248,8 +302,19 @@ class HysteresisQuantizer(Quantizer):
         if a.size:
             while a.max() > self._thr[-1]:
                 self._grow_thresholds(2 * self._n_thr)
-        j = np.maximum(np.searchsorted(self._thr, a, side="left") - 1, 0)
-        return np.where(a < self._t0, -1, j)
+        return self._interval_batch(a)
+
+    def _interval_batch(self, a: np.ndarray) -> np.ndarray:
+        """:meth:`interval_batch` for a (n,) >= 0 within the thresholds (already grown).
+
+        With c = count(t_i < a) (``searchsorted(t, a, "left")``), j = max(c - 1, 0) for a >=
+        t_0 and -1 below t_0 is c - (a != t_0).
+        """
+        index = self._thr_index
+        count = (np.searchsorted(self._thr, a, side="left") if index is None
+                 else index.count(a))
+        count -= a != self._t0
+        return count
 
     def level_batch(self, code: np.ndarray) -> np.ndarray:
         code = np.asarray(code)
@@ -259,23 +324,30 @@ class HysteresisQuantizer(Quantizer):
 
     def batch(self, u, state):
         u = np.asarray(u, dtype=float)
-        if not np.all(np.isfinite(u)):
-            raise ValueError("quantizer input u must be finite")
-        u_prev, code, q_prev = state["u"], state["code"], state["q"]
         a = np.abs(u)
+        if a.size:
+            top = a.max()  # NaN if any u is NaN
+            if not math.isfinite(top):
+                raise ValueError("quantizer input u must be finite")
+            while top > self._thr[-1]:
+                self._grow_thresholds(2 * self._n_thr)
+        u_prev, code = state["u"], state["code"]
         if self.direction == "signed":
             du = u - u_prev
         else:  # a sign jump counts as |u| rising from 0, as in the scalar form
             du = np.where(u * u_prev < 0.0, a, a - np.abs(u_prev))
-        j = self.interval_batch(a)
-        same_side = (code == 0) | ((u > 0) == (q_prev > 0))
+        j = self._interval_batch(a)
         keep = du == 0.0
         if self.memory == "relay":
+            same_side = (code == 0) | ((u > 0) == (state["q"] > 0))
             keep |= same_side & (j <= code) & (code <= j + 1)
-        new = np.where(du > 0, j, j + 1)
+        new = j + (du < 0)  # rising: j, falling: j + 1 (du == 0 keeps the code)
         code = np.where(keep, code, new)
-        code = np.where(j < 0, 0, code)
-        q = np.where(code > 0, np.copysign(self.level_batch(code), u), 0.0)
+        code[j < 0] = 0
+        # Magnitudes from the code table (level(code)); + 0.0 makes copysign's -0.0 at code 0
+        # the 0.0 of the scalar form.
+        q = np.copysign(self._code_level.take(code), u)
+        q += 0.0
         state["u"], state["code"], state["q"] = u, code, q
         return q
 
