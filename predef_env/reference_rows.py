@@ -49,7 +49,10 @@ class MultiSineRows:
         self.order = order
         self._omega = np.zeros((n_components, n))
         self._phase = np.zeros((n_components, n))
-        self._coef = np.zeros((order + 1, n_components, n))  # +-A w^k
+        # +-A w^k of derivative k = 2p + r at [p, r] (r = 0: with sin, 1: with cos), padded
+        # to an even count, so one product with the stacked (sin, cos) covers every order.
+        self._pairs = (order + 2) // 2
+        self._coef = np.zeros((self._pairs, 2, n_components, n))
 
     def set_rows(self, rows: np.ndarray, amplitudes: np.ndarray, omegas: np.ndarray,
                  phases: np.ndarray) -> None:
@@ -59,24 +62,24 @@ class MultiSineRows:
         self._phase[:, rows] = np.asarray(phases, dtype=float).T
         for k in range(self.order + 1):
             # d^k/dt^k sin = sin, cos, -sin, -cos: the sign goes into the coefficient.
-            self._coef[k][:, rows] = (a * w**k) * (1.0 if k % 4 < 2 else -1.0)
+            self._coef[k // 2, k % 2][:, rows] = (a * w**k) * (1.0 if k % 4 < 2 else -1.0)
 
     def derivatives(self, t: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """y_r..y_r^(order) (order+1, len(t)) at times t (s) of ``rows`` (None: all rows)."""
         w, ph, coef = self._omega, self._phase, self._coef
         if rows is not None:
-            w, ph, coef = w[:, rows], ph[:, rows], coef[:, :, rows]
-        arg = w * t + ph
-        s, c = np.sin(arg), np.cos(arg)
-        out = np.empty((self.order + 1, arg.shape[1]))
-        for k in range(self.order + 1):
-            terms = coef[k] * (s if k % 2 == 0 else c)
-            # Summed over components in order, as MultiSineReference accumulates them.
-            acc = out[k]
-            np.copyto(acc, terms[0])
-            for term in terms[1:]:
-                acc += term
-        return out
+            w, ph, coef = w[:, rows], ph[:, rows], coef[..., rows]
+        arg = w * t
+        arg += ph
+        trig = np.empty((2,) + arg.shape)
+        np.sin(arg, out=trig[0])
+        np.cos(arg, out=trig[1])
+        terms = coef * trig  # (pairs, 2, C, n): the terms of every derivative
+        # Summed over components in order, as MultiSineReference accumulates them.
+        out = terms[:, :, 0].copy()
+        for c in range(1, terms.shape[2]):
+            out += terms[:, :, c]
+        return out.reshape(-1, arg.shape[1])[:self.order + 1]
 
 
 def step_polynomials(width: np.ndarray, order: int) -> list[np.ndarray]:
