@@ -101,6 +101,8 @@ from predef_env.step_terms import (
     max_q_factor,
     observation_entries,
     observation_names,
+    out_of_bounds,
+    scalar_action,
     step_info,
     task_reward,
     worst_step_cost,
@@ -232,7 +234,6 @@ class QuantizedElectromechEnv(gym.Env):
         self.observation_space = spaces.Box(-self._obs_high, self._obs_high, (len(names),),
                                             np.float32)
 
-        self.state = np.zeros(m)
         self._x = [0.0] * m
         self._k = 0
         self._q = 0.0
@@ -266,6 +267,11 @@ class QuantizedElectromechEnv(gym.Env):
         return self._k * self.dt
 
     @property
+    def state(self) -> np.ndarray:
+        """The plant state x (a fresh (m,) float64 array; rad, rad/s, rad/s^2)."""
+        return np.array(self._x)
+
+    @property
     def integrator(self) -> HeldInputIntegrator:
         """The held-input integrator of this episode's plant."""
         return self._integrator
@@ -295,7 +301,6 @@ class QuantizedElectromechEnv(gym.Env):
         x0 = self._draw_episode(self.np_random, options)
         self.quantizer.reset()
         self._x = x0
-        self.state = np.array(x0)
         self._k = 0
         self._q = 0.0
         self._queue = [0.0] * self.dead_time_steps
@@ -342,12 +347,7 @@ class QuantizedElectromechEnv(gym.Env):
         if self._episode_over:
             raise gym.error.ResetNeeded("step() after the episode ended (terminated or truncated): "
                                         "call reset() first")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,):
-            raise ValueError(f"action must have shape (1,), got {np.shape(action)}")
-        u = float(a[0])
-        if not math.isfinite(u):
-            raise ValueError(f"action must be finite, got {u!r}")
+        u = scalar_action(action)
         clipped = abs(u) > self._a_max
         if clipped:
             u = math.copysign(self._a_max, u)
@@ -359,11 +359,8 @@ class QuantizedElectromechEnv(gym.Env):
         x = self._advance(self._x, q)
         self._k += 1
         t = self._k * self.dt
-        diverged = not all(math.isfinite(v) and abs(v) <= b
-                           for v, b in zip(x, self.divergence_bound))
-        self._x = x
-        self.state = np.array(x)
-        self._q = q
+        diverged = out_of_bounds(x, self.divergence_bound)
+        self._x, self._q = x, q
         yr = self.reference.derivatives_list(t, self.order)
         e = x[0] - yr[0] if math.isfinite(x[0]) else math.inf
         steps_left = self.n_steps - self._k
@@ -377,7 +374,7 @@ class QuantizedElectromechEnv(gym.Env):
                 end_penalty(cc.termination_penalty, steps_left, self.worst_step_cost))
             reward, terminated = float(reward), bool(terminated)
         truncated = self._k >= self.n_steps and not terminated
-        self._episode_over = bool(terminated or truncated)
+        self._episode_over = terminated or truncated
         obs = self._observation(yr, terminated)
         if self._trace is not None:
             self._trace.append(t, x[0], e, u, q)

@@ -123,6 +123,22 @@ class SB3VecEnvAdapter(VecEnv):
             infos[i]["TimeLimit.truncated"] = flag
         return obs, np.asarray(reward, dtype=np.float32), done, infos
 
+    def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One step as :meth:`step` without the per-row ``infos``: (obs, rewards float32, dones).
+
+        Ended rows are reset in the step (their terminal observations are not returned), as
+        in :meth:`step_wait`; for callers that read no infos (a batched evaluation).
+        """
+        obs, reward, terminated, truncated, info = self.venv.step(actions)
+        done = terminated | truncated
+        if done.any():
+            if self._mode is not AutoresetMode.SAME_STEP:  # DISABLED: reset the ended rows here
+                obs, info = self.venv.reset(options={"reset_mask": done})
+            reset_info = self._info_list(info)
+            for i in np.flatnonzero(done).tolist():
+                self.reset_infos[i] = reset_info[i]
+        return obs, np.asarray(reward, dtype=np.float32), done
+
     def close(self) -> None:
         self.venv.close()
 

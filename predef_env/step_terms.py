@@ -2,7 +2,9 @@
 
 Pure functions on floats (:class:`~predef_env.env.QuantizedElectromechEnv`) and on (N,)
 arrays (:class:`~predef_env.vector.QuantizedElectromechVectorEnv`), so both envs compute
-the same numbers: :func:`task_reward` (the default reward), :func:`worst_step_cost` and
+the same numbers (floats take plain-float paths: numpy on a scalar costs microseconds):
+:func:`scalar_action` and :func:`out_of_bounds` (the single env's action and divergence
+check), :func:`task_reward` (the default reward), :func:`worst_step_cost` and
 :func:`end_penalty` (what ending an episode costs), :func:`observation_names` and
 :func:`observation_entries` (the observation layout), :func:`step_info` (the ``info`` keys),
 :func:`load_disturbance` (d on x2) and :func:`episode_constants` / :func:`max_q_factor`
@@ -37,9 +39,31 @@ import numpy as np
 from predef_env.config import REMAINING
 from predef_env.env_config import RewardConfig
 
-__all__ = ["task_reward", "worst_step_cost", "end_penalty", "observation_names",
-           "observation_entries", "step_info", "load_disturbance", "episode_constants",
-           "max_q_factor"]
+__all__ = ["scalar_action", "out_of_bounds", "task_reward", "worst_step_cost", "end_penalty",
+           "observation_names", "observation_entries", "step_info", "load_disturbance",
+           "episode_constants", "max_q_factor"]
+
+
+def scalar_action(action) -> float:
+    """The single env's action as a float: ``action`` of shape (1,); ValueError unless finite."""
+    if type(action) is np.ndarray and action.shape == (1,):  # the common case: no copy
+        u = float(action[0])
+    else:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,):
+            raise ValueError(f"action must have shape (1,), got {np.shape(action)}")
+        u = float(a[0])
+    if not math.isfinite(u):
+        raise ValueError(f"action must be finite, got {u!r}")
+    return u
+
+
+def out_of_bounds(x, bounds) -> bool:
+    """Whether a state (floats) is non-finite or beyond its divergence bounds (|x_i| > b_i)."""
+    for v, b in zip(x, bounds):
+        if not (math.isfinite(v) and abs(v) <= b):
+            return True
+    return False
 
 
 def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float, divergence_cost):
@@ -49,6 +73,12 @@ def task_reward(e, u, t, diverged, rc: RewardConfig, predefined_time: float, div
     ``-w_e e_clip^2 - divergence_cost`` on the step that diverges (``rc.divergence_penalty``
     resolved by :func:`end_penalty`: a float, or an (N,) array). e in rad, u in rad/s^3, t in s.
     """
+    if isinstance(e, float):  # the single env: plain floats, the same operations (~20x faster)
+        if diverged:
+            return -rc.tracking_weight * rc.error_clip**2 - divergence_cost
+        bonus = rc.band_bonus if t >= predefined_time - 1e-9 and abs(e) <= rc.band else 0.0
+        return (-rc.tracking_weight * min(e * e, rc.error_clip**2)
+                - rc.effort_weight * min((u / rc.effort_scale) ** 2, 1e2) + bonus)
     with np.errstate(invalid="ignore", over="ignore"):
         r = (-rc.tracking_weight * np.minimum(e * e, rc.error_clip**2)
              - rc.effort_weight * np.minimum((u / rc.effort_scale) ** 2, 1e2)

@@ -110,14 +110,23 @@ class BatchedEvalCallback(EvalCallback):
 
     def evaluate(self, actor) -> tuple[list[float], list[int]]:
         """One episode per row of ``eval_env`` with ``actor``: (returns, lengths) in the order
-        the episodes end (rows in index order within a step), as ``evaluate_policy``."""
+        the episodes end (rows in index order within a step), as ``evaluate_policy``.
+
+        The stack is stepped through :func:`~agents.learning.vec_envs.step_maps` where it
+        applies (no per-row infos; VecMonitor's float32 returns summed here), else itself.
+        """
+        from agents.learning.vec_envs import step_maps
+
         env = self.eval_env
         n = env.num_envs
         space = env.action_space
         low, high = space.low.astype(np.float64), space.high.astype(np.float64)
         squash = bool(getattr(self.model.policy, "squash_output", False))
-        monitored = is_vecenv_wrapped(env, VecMonitor)
-        returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
+        maps = step_maps(env)
+        monitored = maps.monitored if maps is not None else is_vecenv_wrapped(env, VecMonitor)
+        # VecMonitor sums float32 rewards in float32 (its info["episode"]["r"])
+        returns = np.zeros(n, dtype=np.float32 if maps is not None and monitored else np.float64)
+        lengths = np.zeros(n, dtype=np.int32)
         finished = np.zeros(n, dtype=bool)
         episode_rewards: list[float] = []
         episode_lengths: list[int] = []
@@ -126,17 +135,27 @@ class BatchedEvalCallback(EvalCallback):
             a = actor(obs).reshape((n, *space.shape))
             # policy.predict's map onto the action space: unscale (squashed) or clip
             a = low + 0.5 * (a + 1.0) * (high - low) if squash else np.clip(a, low, high)
-            obs, rewards, dones, infos = env.step(a)
+            if maps is not None:
+                obs, rewards, dones = maps.step(a)
+                infos = None
+            else:
+                obs, rewards, dones, infos = env.step(a)
             returns += rewards
             lengths += 1
+            if not dones.any():
+                continue
             for i in np.flatnonzero(dones & ~finished).tolist():
-                info = infos[i]
-                if info.get("is_success") is not None:
-                    self._is_success_buffer.append(info["is_success"])
-                if monitored and "episode" not in info:  # not a true episode end (as SB3)
-                    continue
-                episode_rewards.append(info["episode"]["r"] if monitored else returns[i])
-                episode_lengths.append(info["episode"]["l"] if monitored else lengths[i])
+                ret, length = returns[i], lengths[i]
+                if infos is not None:
+                    info = infos[i]
+                    if info.get("is_success") is not None:
+                        self._is_success_buffer.append(info["is_success"])
+                    if monitored:
+                        if "episode" not in info:  # not a true episode end (as SB3)
+                            continue
+                        ret, length = info["episode"]["r"], info["episode"]["l"]
+                episode_rewards.append(ret)
+                episode_lengths.append(length)
                 finished[i] = True
             returns[dones], lengths[dones] = 0.0, 0
         return episode_rewards, episode_lengths

@@ -26,12 +26,13 @@ SB3 is imported at the top; reach this module lazily.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping, Sequence
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, VecNormalize
 
 from agents.learning.config import train_run_config
 from agents.learning.envs import base_controller, eval_env_settings, feature_names
@@ -41,7 +42,7 @@ from predef_env import QuantizedElectromechVectorEnv
 from predef_env.sb3 import SB3VecEnvAdapter
 
 __all__ = ["VecSelectObservation", "VecRescaleAction", "VecResidualAction", "VecFixedSeeds",
-           "build_vec_env"]
+           "build_vec_env", "StepMaps", "step_maps"]
 
 
 def _bound(space: spaces.Box) -> float:
@@ -67,6 +68,10 @@ class VecSelectObservation(VecEnvWrapper):
     def reset(self) -> np.ndarray:
         return self.venv.reset()[:, self.keep]
 
+    def observe(self, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """The observations the agent sees (:func:`step_maps`)."""
+        return obs[:, self.keep]
+
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()
         for i in np.flatnonzero(done).tolist():
@@ -88,10 +93,10 @@ class VecRescaleAction(VecEnvWrapper):
         super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, shape, np.float32))
         # Built once: per call, rescale_action would build two Box spaces (a large share of
         # an evaluation step).
-        self._to_u = rescale_map(self.u_limit, shape)
+        self.to_u = rescale_map(self.u_limit, shape)  # a -> u, the action map (step_maps)
 
     def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async(self._to_u(actions))
+        self.venv.step_async(self.to_u(actions))
 
     def reset(self) -> np.ndarray:
         return self.venv.reset()
@@ -161,13 +166,23 @@ class VecResidualAction(VecEnvWrapper):
             self.base_policy.reset()
         return self._observe(obs, None)
 
-    def step_async(self, actions: np.ndarray) -> None:
+    def to_u(self, actions: np.ndarray) -> np.ndarray:
+        """u = u_base + action_scale clip(a, -1, 1) for the last observations (the action map
+        of :func:`step_maps`)."""
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
         u_base = self._u_base if self._u_base is not None else self._base_action(self._obs,
                                                                                  self._starts)
-        self.venv.step_async(u_base + self.action_scale * a)
+        return u_base + self.action_scale * a
+
+    def observe(self, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """What the agent sees of the raw observations after a step (:func:`step_maps`; the
+        ended rows' terminal observations are not extended)."""
+        return self._observe(obs, done.copy() if done.any() else None)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async(self.to_u(actions))
 
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()
@@ -201,6 +216,67 @@ class VecFixedSeeds(VecEnvWrapper):
 
     def step_wait(self):
         return self.venv.step_wait()
+
+
+@dataclasses.dataclass
+class StepMaps:
+    """A wrapped VecEnv's step as its layers' array maps around the adapter (:func:`step_maps`).
+
+    ``to_u``: the action maps, outermost first; ``observe``: the observation maps
+    ``(obs, dones) -> obs``, innermost first; ``monitored``: a VecMonitor is in the stack
+    (episode returns are then its float32 sums).
+    """
+
+    adapter: SB3VecEnvAdapter
+    to_u: list[Callable[[np.ndarray], np.ndarray]]
+    observe: list[Callable[[np.ndarray, np.ndarray], np.ndarray]]
+    monitored: bool
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(obs, rewards float32, dones) of one step, as the stack's ``step`` returns them."""
+        for f in self.to_u:
+            actions = f(actions)
+        obs, rewards, dones = self.adapter.step_arrays(actions)
+        for f in self.observe:
+            obs = f(obs, dones)
+        return obs, rewards, dones
+
+
+def step_maps(venv: VecEnv) -> StepMaps | None:
+    """The step of ``venv`` (an evaluation stack) without its per-row ``infos``, or None.
+
+    For a stack of this module's wrappers, VecFixedSeeds, VecMonitor (no monitor file) and
+    VecNormalize (``training=False``, no reward normalisation) over an
+    :class:`~predef_env.sb3.SB3VecEnvAdapter` that copies no ``is_success`` info: the same
+    observations, rewards and dones as ``venv.step``, without building and passing on the
+    per-row info dicts that each layer would handle (most of a step's time for a few rows).
+    Layers' state between steps (the residual base controller's) is kept by their own
+    methods. None for any other layer: step ``venv`` itself.
+    """
+    to_u, observe, monitored = [], [], False
+    while True:
+        if isinstance(venv, VecNormalize):
+            if venv.training or venv.norm_reward:
+                return None
+            observe.insert(0, lambda obs, dones, vn=venv: vn.normalize_obs(obs))
+        elif isinstance(venv, VecMonitor):
+            if venv.results_writer is not None:
+                return None
+            monitored = True
+        elif isinstance(venv, (VecSelectObservation, VecResidualAction)):
+            observe.insert(0, venv.observe)
+            if isinstance(venv, VecResidualAction):
+                to_u.append(venv.to_u)
+        elif isinstance(venv, VecRescaleAction):
+            to_u.append(venv.to_u)
+        elif isinstance(venv, SB3VecEnvAdapter):
+            keys = venv.info_keys
+            if keys is None or "is_success" in keys:
+                return None
+            return StepMaps(venv, to_u, observe, monitored)
+        elif not isinstance(venv, VecFixedSeeds):
+            return None
+        venv = venv.venv
 
 
 def vector_env(cfg: Mapping[str, Any], n: int, evaluation: bool = False) -> SB3VecEnvAdapter:
