@@ -94,7 +94,10 @@ class SubEnvRandomness:
         self.noise_scale = std[self.noise_cols]
         c = self.noise_cols.size
         if c:
-            self._buf = np.zeros((n, NOISE_BLOCK, c))
+            # Row i's block of scaled noise in columns i B .. i B + B - 1 of its state's row.
+            self._block = NOISE_BLOCK
+            self._buf = np.zeros((c, n * NOISE_BLOCK))
+            self._offset = np.arange(n) * NOISE_BLOCK
             self._pos = np.zeros(n, dtype=np.int64)  # next unused observation of the block
             self._avail = np.zeros(n, dtype=np.int64)  # observations drawn into the block
             self._left = np.zeros(n, dtype=np.int64)  # observations the episode may still use
@@ -178,30 +181,46 @@ class SubEnvRandomness:
 
         Rows with ``skip[i]`` ((n,) bool; ended, about to be reset) draw nothing and get 0.
         """
+        values = self.noise_columns(rows, skip)
+        out = np.zeros((values.shape[1], self._m))
+        out[:, self.noise_cols] = values.T
+        return out
+
+    def noise_columns(self, rows: np.ndarray | None = None, skip: np.ndarray | None = None
+                      ) -> np.ndarray:
+        """:meth:`noise` of the noisy states only: (len(noise_cols), len(rows)), std applied."""
+        pos, avail = self._pos, self._avail
+        if rows is None and skip is None:  # every row: one gather from the blocks
+            for i in np.flatnonzero(pos >= avail).tolist():
+                self._refill(i)
+            values = self._buf.take(self._offset + pos, axis=1)
+            pos += 1
+            return values
         rows = np.arange(self.n) if rows is None else rows
-        use = rows if skip is None else rows[~skip[rows]]
-        pos = self._pos[use]
-        empty = use[pos >= self._avail[use]]
-        for i in empty.tolist():
+        draw = None if skip is None else ~skip[rows]
+        use = rows if draw is None else rows[draw]
+        for i in use[pos[use] >= avail[use]].tolist():
             self._refill(i)
-        if empty.size:
-            pos = self._pos[use]
-        values = self._buf[use, pos] * self.noise_scale
-        self._pos[use] = pos + 1
-        out = np.zeros((rows.size, self._m))
-        cols = self.noise_cols
-        if skip is None:
-            out[:, cols] = values
-        else:
-            out[np.flatnonzero(~skip[rows])[:, None], cols] = values
+        at = pos[use]
+        values = self._buf.take(self._offset[use] + at, axis=1)
+        pos[use] = at + 1
+        if draw is None:
+            return values
+        out = np.zeros((values.shape[0], rows.size))
+        out[:, draw] = values
         return out
 
     def _refill(self, i: int) -> None:
         """Draw the next block of row i's noise (at most what its episode may still use)."""
         rng = self.generators[i]
-        count = int(min(NOISE_BLOCK, self._left[i])) or NOISE_BLOCK  # beyond the limit: any
+        count = int(min(self._block, self._left[i])) or self._block  # beyond the limit: any
         self._block_start[i] = rng.bit_generator.state
-        self._buf[i, :count] = rng.normal(size=(count, self.noise_cols.size))
+        # standard_normal is normal() with loc 0 and scale 1 (loc + scale z = z), scaled
+        # here by the std as the single env scales each value.
+        start = int(self._offset[i])
+        block = self._buf[:, start:start + count]
+        block[...] = rng.standard_normal((count, self.noise_cols.size)).T
+        block *= self.noise_scale[:, None]
         self._left[i] = max(0, self._left[i] - count)
         self._pos[i], self._avail[i] = 0, count
 
@@ -212,5 +231,5 @@ class SubEnvRandomness:
             rng = self.generators[i]
             rng.bit_generator.state = self._block_start[i]
             if used:
-                rng.normal(size=used * self.noise_cols.size)
+                rng.standard_normal(used * self.noise_cols.size)
         self._pos[i] = self._avail[i] = 0

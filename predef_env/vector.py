@@ -133,6 +133,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self._noisy = bool(np.any(env.noise_std))
         self._inv_scale = 1.0 / env.obs_scale if config.normalize_obs else None
         self._obs_high = env.observation_space.high
+        self._obs_high_rows = np.tile(self._obs_high, (n, 1))
+        self._obs_low_rows = -self._obs_high_rows
         # What each row draws at reset and reads in step (plant, reference, phase, noise).
         self._rows = rows = EpisodeRows(n, env)
 
@@ -406,19 +408,28 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         Measurement noise is drawn from each sub-environment's generator (rows in ``skip``,
         about to be reset, draw nothing).
         """
-        if self._noisy:
-            x = x + self._rows.random.noise(idx, skip)
-        entries = observation_entries(x.T, yr, k * self.dt / self.T, q)
-        out = np.empty((x.shape[0], len(entries)), dtype=np.float32)
+        cols = list(x.T)
+        if self._noisy:  # the noisy states: x + std z, as the single env adds them
+            noise = self._rows.random.noise_columns(idx, skip)
+            for j, c in enumerate(self._rows.random.noise_cols.tolist()):
+                cols[c] = cols[c] + noise[j]
+        entries = observation_entries(cols, yr, k * self.dt / self.T, q)
+        rows = x.shape[0]
+        out = np.empty((rows, len(entries)), dtype=np.float32)
         scale = self._inv_scale
         for j, col in enumerate(entries):  # column writes: faster than np.stack + astype
-            out[:, j] = col if scale is None else col * scale[j]
+            if scale is None:
+                out[:, j] = col
+            else:
+                np.multiply(col, scale[j], out=out[:, j])
         # Diverged (or noisy) rows: keep the observation finite and inside the space. Only
-        # diverged rows can hold NaN; noise can push any row past a bound.
-        high = self._obs_high
+        # diverged rows can hold NaN; noise can push any row past a bound. The bounds tiled
+        # to (N, 2m+4): np.clip against (2m+4,) broadcasts slowly.
         if self._noisy:
-            np.clip(out, -high, high, out=out)
+            np.minimum(out, self._obs_high_rows[:rows], out=out)
+            np.maximum(out, self._obs_low_rows[:rows], out=out)
         if diverged is not None and diverged.any():
+            high = self._obs_high
             r = np.flatnonzero(diverged)
             out[r] = np.clip(np.nan_to_num(out[r], nan=0.0), -high, high)
         return out
