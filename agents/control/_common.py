@@ -106,6 +106,13 @@ def env_current_limit(env: Any) -> float | None:
     return float(cfg.constraints.current_limit)
 
 
+def env_param_randomization(env: Any) -> float:
+    """The environment's parameter randomisation f (each parameter drawn in nominal x
+    [1 - f, 1 + f] per episode); 0 without an environment or randomisation."""
+    cfg = getattr(getattr(env, "unwrapped", env), "config", None)
+    return float(getattr(cfg, "param_randomization", 0.0) or 0.0)
+
+
 def batch_obs(observation: Any, m: int) -> tuple[np.ndarray, bool]:
     """Observation as (n, obs_dim) float64 and whether it came unbatched."""
     obs = np.asarray(observation, dtype=float)

@@ -25,6 +25,7 @@ from agents.control._common import (
     check_rho,
     electromech_plant,
     env_current_limit,
+    env_param_randomization,
     env_u_max,
     float32_action,
 )
@@ -51,7 +52,10 @@ class OracleConfig:
     u_limit : saturation of u (rad/s^3).
     current_limit : the drive's current limiting. ``"auto"`` (default): on when the
         environment monitors the physical limits (``constraint_mode`` not "off": the RL ids),
-        at ``current_margin`` times its hard current limit; off on the reproduction id, so its
+        at ``current_margin`` times its hard current limit, derated by ``1 - f`` where the
+        environment draws each parameter within +-f of nominal (``param_randomization``; 0.3
+        on -Robust-v0): the drive computes I from the nominal R, and the true current is
+        I R_nom/R_true, up to 1/(1 - f) times that; off on the reproduction id, so its
         results do not move. ``"off"``: never. A number: that limit in A, always.
     current_margin : I_lim as a fraction of the environment's hard current limit (``auto``),
         below 1 so that the monitor's soft degree (from 90 % of the limit) stays low.
@@ -199,7 +203,8 @@ class DiscreteFeedbackLinearization(ElectromechController):
         self.u_limit = min(cfg.u_limit, env_u_max(env))
         if cfg.current_limit == "auto":
             limit = env_current_limit(env)
-            self.i_limit = None if limit is None else cfg.current_margin * limit
+            self.i_limit = None if limit is None else \
+                cfg.current_margin * (1.0 - env_param_randomization(env)) * limit
         else:
             self.i_limit = None if cfg.current_limit == "off" else float(cfg.current_limit)
         # x3 at I_lim (I = M x3), in the model's units

@@ -58,6 +58,22 @@ def test_rl_v0_reference_episodes_complete_within_the_current_limit():
     assert ends["auto"] == env.unwrapped.n_steps
 
 
+def test_robust_derates_i_lim_for_the_drawn_resistance_and_completes_every_reference_episode():
+    env = gym.make("predef_env/QuantizedElectromechRL-Robust-v0")
+    base = env.unwrapped
+    f = base.config.param_randomization
+    assert f == pytest.approx(0.3)
+    ctrl = oracle(env)
+    assert ctrl.i_limit == pytest.approx(0.7 * (1 - f) * base.config.constraints.current_limit)
+    from predef_env.tasks import reference_returns
+    oracle_row = reference_returns()["tasks"]["predef_env/QuantizedElectromechRL-Robust-v0"]["oracle"]
+    assert oracle_row["ended_by_constraint"] == 0
+    seed = int(np.argmin(oracle_row["returns"]))  # its worst reference episode still completes
+    tr = run_episode(env, TaskAdapter(ctrl, env), seed=episode_seeds(0, 20)[seed])
+    assert len(tr.u) == base.n_steps
+    assert tr.metrics(0.05)["return"] == pytest.approx(oracle_row["returns"][seed])
+
+
 @pytest.mark.parametrize("over, match", [({"current_limit": "on"}, "current_limit"),
                                          ({"current_limit": -1.0}, "current_limit"),
                                          ({"current_limit": None}, "current_limit"),
