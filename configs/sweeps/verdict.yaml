@@ -12,7 +12,10 @@
 # "remaining"; from scratch, a = +-1 is the full supply (scratch.u_limit null); SAC/TD3 on 8 envs
 # with 2 gradient steps per vector step (update-to-data 0.25; measured 605 env-steps/s against 290
 # with 4 envs: 300k steps in about 10 min instead of 20, so the 30 off-policy points fit in about
-# six hours); evaluations every 40k steps (PPO) / 10k (SAC, TD3); order: seed, so that a grid cut
+# six hours); PPO without VecNormalize's reward normalisation (seed 0, 800k steps, the pilot
+# measurement in docs/RL_RESULTS.md: best evaluation return 190 by 400k steps without it, 100
+# with it and -107 with it and clip_reward 1e4: the end penalty's returns of -4000 inflate the
+# running return variance that every reward is divided by); evaluations every 40k steps (PPO) / 10k (SAC, TD3); order: seed, so that a grid cut
 # short by a session holds every configuration at the first seeds.
 # After `predef tune` has written configs/train/tuned/, point each block's `config` at them
 # ({algo: configs/train/tuned/<algo>[_residual_tuned]_<task>.yaml}); that changes the grid's hash,
@@ -24,6 +27,7 @@ order: seed                      # seed 0 of every point first, then seed 1, ...
 set:
   eval.n_episodes: 5
   scratch.u_limit: null          # from scratch: a = +-1 is the env's whole supply (RL ids: 24 V)
+  normalize.norm_reward: false   # PPO: VecNormalize's reward scaling hid the end penalty (below)
   eval.plateau_fraction: 0.2     # a run ends at its budget or when its best eval return is a fifth of it old
 blocks:
   - group: RL-v0
