@@ -94,10 +94,11 @@ class SubEnvRandomness:
         self.noise_scale = std[self.noise_cols]
         c = self.noise_cols.size
         if c:
-            # Row i's block of scaled noise in columns i B .. i B + B - 1 of its state's row.
+            # Row i's block of N(0, 1) draws in rows i B .. i B + B - 1 (one column per state).
             self._block = NOISE_BLOCK
-            self._buf = np.zeros((c, n * NOISE_BLOCK))
+            self._buf = np.zeros((n * NOISE_BLOCK, c))
             self._offset = np.arange(n) * NOISE_BLOCK
+            self._scale = self.noise_scale[:, None]
             self._pos = np.zeros(n, dtype=np.int64)  # next unused observation of the block
             self._avail = np.zeros(n, dtype=np.int64)  # observations drawn into the block
             self._left = np.zeros(n, dtype=np.int64)  # observations the episode may still use
@@ -144,24 +145,31 @@ class SubEnvRandomness:
         raw_phase = np.empty(k) if self._random_phase else None
         switched = None if self._switched_ref is None else []
         noisy = bool(self.noise_cols.size)
-        if noisy:
-            self._left[rows] = max_observations
+        if noisy:  # the episode's first block of noise: the next numbers drawn, all rows alike
+            count = min(self._block, max_observations)
+            used, drawn = self._pos[rows].tolist(), self._avail[rows].tolist()
+            starts, buf, states = (rows * self._block).tolist(), self._buf, self._block_start
+        gens = self.generators
         for j, i in enumerate(rows.tolist()):
-            rng = self.generators[i]
-            if noisy:
+            rng = gens[i]
+            if noisy and used[j] < drawn[j]:
                 self._rewind(i)
             if width:
-                raw[j] = rng.random(width)
+                rng.random(out=raw[j])
             if c:
-                expo[j] = rng.standard_exponential(c)
+                rng.standard_exponential(out=expo[j])
             elif switched is not None:
                 switched.append(self._switched_ref.draw(rng))
             elif self._reset_ref:
                 references[i].reset(rng)
             if raw_phase is not None:
                 raw_phase[j] = rng.random()
-            if noisy:  # the episode's first block of noise: the next numbers drawn
-                self._refill(i)
+            if noisy:  # _refill, inline
+                states[i] = rng.bit_generator.state
+                rng.standard_normal(out=buf[starts[j]:starts[j] + count])
+        if noisy:
+            self._pos[rows], self._avail[rows] = 0, count
+            self._left[rows] = max_observations - count
         u = low + (high - low) * raw
         x0 = u[:, :m] if m else None
         factors = u[:, m:m + n_f] if n_f else None
@@ -193,7 +201,7 @@ class SubEnvRandomness:
         if rows is None and skip is None:  # every row: one gather from the blocks
             for i in np.flatnonzero(pos >= avail).tolist():
                 self._refill(i)
-            values = self._buf.take(self._offset + pos, axis=1)
+            values = self._buf.take(self._offset + pos, axis=0).T * self._scale
             pos += 1
             return values
         rows = np.arange(self.n) if rows is None else rows
@@ -202,7 +210,7 @@ class SubEnvRandomness:
         for i in use[pos[use] >= avail[use]].tolist():
             self._refill(i)
         at = pos[use]
-        values = self._buf.take(self._offset[use] + at, axis=1)
+        values = self._buf.take(self._offset[use] + at, axis=0).T * self._scale
         pos[use] = at + 1
         if draw is None:
             return values
@@ -211,16 +219,16 @@ class SubEnvRandomness:
         return out
 
     def _refill(self, i: int) -> None:
-        """Draw the next block of row i's noise (at most what its episode may still use)."""
+        """Draw the next block of row i's noise (at most what its episode may still use).
+
+        ``standard_normal`` is ``normal()`` with loc 0 and scale 1 (loc + scale z = z); the
+        std is applied when a value is used, as the single env applies it.
+        """
         rng = self.generators[i]
         count = int(min(self._block, self._left[i])) or self._block  # beyond the limit: any
         self._block_start[i] = rng.bit_generator.state
-        # standard_normal is normal() with loc 0 and scale 1 (loc + scale z = z), scaled
-        # here by the std as the single env scales each value.
         start = int(self._offset[i])
-        block = self._buf[:, start:start + count]
-        block[...] = rng.standard_normal((count, self.noise_cols.size)).T
-        block *= self.noise_scale[:, None]
+        rng.standard_normal(out=self._buf[start:start + count])
         self._left[i] = max(0, self._left[i] - count)
         self._pos[i], self._avail[i] = 0, count
 
