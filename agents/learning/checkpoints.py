@@ -9,6 +9,8 @@ finds the newest complete one; :func:`resume_model` loads the model onto a fresh
 buffer; :func:`restore_eval_log` puts the EvalCallback's earlier evaluations back so that
 ``evaluations.npz`` keeps the whole learning curve. The caller continues with
 ``model.learn(total - model.num_timesteps, reset_num_timesteps=False)``.
+:func:`prune_checkpoints` keeps the newest ``checkpoint_keep`` of them (SAC/TD3 replay buffers
+are megabytes each); :class:`PrunedCheckpointCallback` calls it after every save.
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.callbacks import CheckpointCallback
 
-__all__ = ["Checkpoint", "latest_checkpoint", "resume_model", "restore_eval_log"]
+__all__ = ["Checkpoint", "latest_checkpoint", "prune_checkpoints", "PrunedCheckpointCallback",
+           "resume_model", "restore_eval_log"]
 
 PREFIX = "rl_model"  # CheckpointCallback's default name_prefix
 _MODEL_RE = re.compile(rf"^{PREFIX}_(\d+)_steps\.zip$")
@@ -66,6 +70,38 @@ def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
         if all(f.is_file() and f.stat().st_size > 0 for f in extra.values()) and _complete_zip(model):
             return Checkpoint(steps, model, extra.get("vecnormalize"), extra.get("replay_buffer"))
     return None
+
+
+def prune_checkpoints(run_dir: str | Path, keep: int) -> list[int]:
+    """Delete all but the newest ``keep`` checkpoints (by step count) of ``run_dir``, with their
+    VecNormalize and replay-buffer files; returns the step counts removed. ``keep`` >= 2
+    leaves a complete one behind a newest one a killed writer left incomplete."""
+    folder = Path(run_dir) / "checkpoints"
+    if keep <= 0 or not folder.is_dir():
+        return []
+    steps = sorted({int(m.group(1)) for f in folder.glob(f"{PREFIX}_*_steps.zip")
+                    if (m := _MODEL_RE.match(f.name))}, reverse=True)
+    removed = steps[keep:]
+    for n in removed:
+        for f in (folder / f"{PREFIX}_{n}_steps.zip",
+                  *(folder / f"{PREFIX}_{k}_{n}_steps.pkl" for k in ("vecnormalize", "replay_buffer"))):
+            f.unlink(missing_ok=True)
+    return removed
+
+
+class PrunedCheckpointCallback(CheckpointCallback):
+    """SB3's ``CheckpointCallback`` that keeps only the newest ``keep`` checkpoints of its run
+    directory (``save_path`` is ``RUN/checkpoints``; ``keep`` <= 0: all of them)."""
+
+    def __init__(self, *args: Any, keep: int = 2, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self.keep = int(keep)
+
+    def _on_step(self) -> bool:
+        result = super()._on_step()
+        if self.n_calls % self.save_freq == 0:
+            prune_checkpoints(Path(self.save_path).parent, self.keep)
+        return result
 
 
 def resume_model(algo_cls: type, ckpt: Checkpoint, venv: Any, tb_dir: str | None = None,

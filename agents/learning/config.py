@@ -38,7 +38,7 @@ DEFAULT_RUN_CONFIG = CONFIG_DIR / "dawson1994.yaml"
 
 _TOP_KEYS = ("algo", "description", "run_config", "controller", "n_timesteps", "n_envs",
              "env_overrides", "eval_env_overrides", "obs_exclude", "normalize", "scratch",
-             "residual", "hyperparams", "eval", "checkpoint_freq", "torch_threads")
+             "residual", "hyperparams", "eval", "checkpoint_freq", "checkpoint_keep", "torch_threads")
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 _SCRATCH_KEYS = ("u_limit", "hyperparams")
 _RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "zero_init",
@@ -122,6 +122,10 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
     cfg.setdefault("obs_exclude", ["t_over_T"])
     cfg.setdefault("hyperparams", {})
     cfg.setdefault("checkpoint_freq", 25_000)
+    cfg.setdefault("checkpoint_keep", 2)  # newest checkpoints kept (<= 0: all)
+    if isinstance(cfg["checkpoint_keep"], bool) or not isinstance(cfg["checkpoint_keep"], int):
+        raise ConfigError(f"train config {path}: checkpoint_keep must be an integer (newest "
+                          f"checkpoints kept; 0 keeps all), got {cfg['checkpoint_keep']!r}")
     cfg.setdefault("torch_threads", 1)
     cfg["config_path"] = str(path.resolve())
     return cfg

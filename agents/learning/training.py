@@ -138,7 +138,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     ``checkpoints/`` (continue it with ``resume``).
     """
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -147,7 +147,12 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         BatchedEvalCallback,
         SaveVecNormalizeOnBest,
     )
-    from agents.learning.checkpoints import latest_checkpoint, restore_eval_log, resume_model
+    from agents.learning.checkpoints import (
+        PrunedCheckpointCallback,
+        latest_checkpoint,
+        restore_eval_log,
+        resume_model,
+    )
     from agents.learning.model import algo_class
     from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
 
@@ -216,9 +221,9 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
                      callback_on_new_best=SaveVecNormalizeOnBest(
                          str(out / "vecnormalize_best.pkl")),
                      callback_after_eval=callback_after_eval),
-        CheckpointCallback(save_freq=max(int(cfg["checkpoint_freq"]) // n_envs, 1),
-                           save_path=str(out / "checkpoints"), save_vecnormalize=True,
-                           save_replay_buffer=True),
+        PrunedCheckpointCallback(save_freq=max(int(cfg["checkpoint_freq"]) // n_envs, 1),
+                                 save_path=str(out / "checkpoints"), save_vecnormalize=True,
+                                 save_replay_buffer=True, keep=int(cfg["checkpoint_keep"])),
     ]
     if ckpt is not None:
         restore_eval_log(callbacks[0], out, ckpt.steps)

@@ -16,6 +16,7 @@ eval:
   freq: 20000                    # env steps between EvalCallback evaluations (~1 s each: 4000 steps)
   n_episodes: 3                  # held-out seeds 100000.. (full 40 s episodes)
 checkpoint_freq: 50000
+checkpoint_keep: 2                # newest checkpoints kept in RUN/checkpoints (0: all); resume needs one
 torch_threads: 1                 # shared 2-core machine
 # scratch.u_limit and residual.scale are rad/s^3 on every env; where the action is a supply fraction
 # (the RL ids) the wrappers and the loader divide them by the env's u_max = v0_max/(M L), 14953

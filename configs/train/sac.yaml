@@ -15,6 +15,7 @@ eval:
   freq: 5000
   n_episodes: 3
 checkpoint_freq: 10000
+checkpoint_keep: 2                # newest checkpoints kept in RUN/checkpoints (0: all); resume needs one
 torch_threads: 1
 # scratch.u_limit and residual.scale are rad/s^3 on every env; where the action is a supply fraction
 # (the RL ids) the wrappers and the loader divide them by the env's u_max = v0_max/(M L), 14953

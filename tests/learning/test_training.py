@@ -221,3 +221,27 @@ def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path
     np.testing.assert_array_equal(got.u, ref.u)
     np.testing.assert_array_equal(got.x, ref.x)
     np.testing.assert_array_equal(got.eta_hat, ref.eta_hat)
+
+
+def test_checkpoints_are_pruned_to_the_newest_checkpoint_keep(tmp_path):
+    from agents.learning.checkpoints import latest_checkpoint
+    from agents.learning.training import train
+
+    for keep, expect in ((2, 2), (0, 4)):
+        out = tmp_path / f"keep{keep}"
+        train("sac", residual=False, timesteps=200, seed=0, out=out, progress_bar=False,
+              overrides=_tiny("sac", checkpoint_freq=50, checkpoint_keep=keep))
+        zips = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))
+        buffers = sorted((out / "checkpoints").glob("rl_model_replay_buffer_*_steps.pkl"))
+        assert len(zips) == len(buffers) == expect  # 4 envs: saves at 48, 96, 144, 192 steps
+        steps = sorted(int(z.name.split("_")[2]) for z in zips)
+        assert steps == [48, 96, 144, 192][-expect:]
+        assert latest_checkpoint(out).steps == 192
+
+
+def test_bad_checkpoint_keep_is_named():
+    from agents.learning.config import load_train_config
+    from predef_env.config import ConfigError
+
+    with pytest.raises(ConfigError, match="checkpoint_keep must be an integer"):
+        load_train_config("ppo", overrides={"checkpoint_keep": 1.5})
