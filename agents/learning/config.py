@@ -41,7 +41,7 @@ _TOP_KEYS = ("algo", "description", "run_config", "controller", "n_timesteps", "
              "residual", "hyperparams", "eval", "checkpoint_freq", "checkpoint_keep", "torch_threads")
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 _SCRATCH_KEYS = ("u_limit", "hyperparams")
-_RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "zero_init",
+_RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "clip_base", "zero_init",
                   "log_std_init", "noise_std", "warmup_steps", "hyperparams")
 _EVAL_KEYS = ("freq", "n_episodes", "seeds", "plateau_fraction")
 

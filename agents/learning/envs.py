@@ -105,7 +105,7 @@ def build_env(cfg: Mapping[str, Any], residual: bool, evaluation: bool = False) 
         env: gym.Env = ResidualActionWrapper(
             base, base_controller(cfg, base), scale=float(r.get("scale", 1e3)),
             include_base_action_in_obs=bool(r.get("include_base_action_in_obs", False)),
-            base_obs_scale=r.get("base_obs_scale"))
+            base_obs_scale=r.get("base_obs_scale"), clip_base=bool(r.get("clip_base", False)))
     else:
         env = make_rescaled_env(base, cfg["scratch"].get("u_limit"))
     _, keep = feature_names(cfg, base, residual)

@@ -19,7 +19,7 @@ import numpy as np
 
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
-from agents.learning.residual import rescale_map, u_per_action
+from agents.learning.residual import rescale_map, residual_input, u_per_action
 from agents.paths import CONFIG_DIR
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
@@ -65,6 +65,9 @@ class LearnedPolicy:
             self.u_max = float(env_resolved["u_max_resolved"])  # rad/s^3
             self.u_per_action = u_per_action(self.u_max, env_resolved.get("action_units", "u"))
             self.action_scale = self.scale / self.u_per_action
+            # runs from before residual.clip_base recorded nothing: they added u_base unclipped
+            self.base_bound = (self.u_max / self.u_per_action
+                               if bool(r.get("clip_base", False)) else None)
         else:
             self.u_limit = float(resolved["u_limit_resolved"])
             self._to_u = rescale_map(self.u_limit)
@@ -130,7 +133,7 @@ class LearnedPolicy:
             a, _ = self.model.predict(feat, deterministic=False)
         a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
         if self.residual:
-            u = (u_base + self.action_scale * a).astype(np.float32)
+            u = residual_input(u_base, a, self.action_scale, self.base_bound).astype(np.float32)
         else:
             u = self._to_u(a)
         return (u[0] if single else u), state

@@ -20,6 +20,13 @@ u_limit] with Gymnasium's own ``RescaleAction`` (and clips); :func:`rescale_acti
 same map for use outside the wrapper stack (loading a trained policy). On a supply-fraction
 environment a = +-1 is +-u_limit / u_max of the supply, or the full supply where u_limit is at
 least u_max (or None).
+
+``clip_base`` (``residual.clip_base`` in a train config): the base action is first clipped to
+the environment's action bound, u = clip(u_base, -u_max, u_max) + scale * a. Where the base
+asks for more than the supply (the tuned controller on the RL ids from most starts, the paper
+controller's first samples), the environment clips u_base + scale * a anyway, and a residual
+smaller than the excess has no effect at all; clipped first, a = -1 always takes ``scale`` off
+the applied input. Where |u_base| <= u_max both are the same (a = 0 is still the base exactly).
 """
 
 from __future__ import annotations
@@ -32,8 +39,8 @@ from gymnasium import spaces
 from gymnasium.wrappers import RescaleAction
 from gymnasium.wrappers.utils import rescale_box
 
-__all__ = ["ResidualActionWrapper", "LimitActionSpace", "make_rescaled_env", "rescale_action",
-           "rescale_map", "scratch_action_limit", "u_per_action"]
+__all__ = ["ResidualActionWrapper", "residual_input", "LimitActionSpace", "make_rescaled_env",
+           "rescale_action", "rescale_map", "scratch_action_limit", "u_per_action"]
 
 
 def u_per_action(u_max: float, action_units: str) -> float:
@@ -48,6 +55,15 @@ def u_per_action(u_max: float, action_units: str) -> float:
         action is u itself). Authorities given in rad/s^3 are divided by it.
     """
     return float(u_max) if action_units == "supply_fraction" else 1.0
+
+
+def residual_input(u_base: np.ndarray, a: np.ndarray, action_scale: float,
+                   base_bound: float | None) -> np.ndarray:
+    """u = u_base + action_scale a, or clip(u_base, +-base_bound) + action_scale a (env action
+    units; ``base_bound`` None: no clip); written once for the single, vector and loader paths."""
+    if base_bound is not None:
+        u_base = np.clip(u_base, -base_bound, base_bound)
+    return u_base + action_scale * a
 
 
 def _env_u_per_action(env: gym.Env) -> float:
@@ -72,6 +88,8 @@ class ResidualActionWrapper(gym.Wrapper):
             ``u_max / base_obs_scale``.
         base_obs_scale: divisor of the appended base action, rad/s^3 (default: the reward's
             ``effort_scale``, 1e3, the same scale as the env's Q(u) entry).
+        clip_base: clip u_base to the env's action bound before adding the residual (module
+            docstring).
 
     ``info`` gains ``u_base`` (the base controller's action), ``u_residual`` (action_scale * a,
     after clipping a to [-1, 1]) and ``u_total`` (their sum, before the environment's clipping),
@@ -86,7 +104,8 @@ class ResidualActionWrapper(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, base_policy: Any, scale: float = 1e3,
-                 include_base_action_in_obs: bool = False, base_obs_scale: float | None = None):
+                 include_base_action_in_obs: bool = False, base_obs_scale: float | None = None,
+                 clip_base: bool = False):
         super().__init__(env)
         if not (np.isfinite(scale) and scale > 0):
             raise ValueError(f"scale must be finite and > 0 (rad/s^3), got {scale!r}")
@@ -102,6 +121,8 @@ class ResidualActionWrapper(gym.Wrapper):
         self.include_base_action_in_obs = bool(include_base_action_in_obs)
         inner = env.action_space
         self.u_max = float(base.u_max)  # rad/s^3
+        self.clip_base = bool(clip_base)
+        self.base_bound = self.u_max / self.u_per_action if self.clip_base else None
         if base_obs_scale is None:
             reward = getattr(getattr(base, "config", None), "reward", None)
             base_obs_scale = getattr(reward, "effort_scale", 1e3)
@@ -145,7 +166,7 @@ class ResidualActionWrapper(gym.Wrapper):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.action_space.shape), -1.0, 1.0)
         u_base = self._u_base if self._u_base is not None else self._base_action(self._obs)
         u_res = self.action_scale * a
-        u = u_base + u_res
+        u = residual_input(u_base, a, self.action_scale, self.base_bound)
         obs, reward, terminated, truncated, info = self.env.step(u)
         info = dict(info)
         info["u_base"] = float(u_base[0])

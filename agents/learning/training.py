@@ -327,7 +327,8 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
         out["residual_resolved"] = {"scale": float(cfg["residual"].get("scale", 1e3)),
                                     "include_base_action_in_obs":
                                         bool(cfg["residual"].get("include_base_action_in_obs", False)),
-                                    "base_obs_scale": env0.get_wrapper_attr("base_obs_scale")}
+                                    "base_obs_scale": env0.get_wrapper_attr("base_obs_scale"),
+                                    "clip_base": bool(cfg["residual"].get("clip_base", False))}
     else:
         out["u_limit_resolved"] = float(env0.get_wrapper_attr("u_limit"))
     return out

@@ -36,7 +36,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, 
 
 from agents.learning.config import train_run_config
 from agents.learning.envs import base_controller, eval_env_settings, feature_names
-from agents.learning.residual import rescale_map, scratch_action_limit, u_per_action
+from agents.learning.residual import rescale_map, residual_input, scratch_action_limit, u_per_action
 from agents.run_config import env_settings, make_env
 from predef_env import QuantizedElectromechVectorEnv
 from predef_env.sb3 import SB3VecEnvAdapter
@@ -119,16 +119,19 @@ class VecResidualAction(VecEnvWrapper):
             the terminal observation of an ended row gets its entry from a copy of the base
             policy (its own state stays that of the running episodes).
         base_obs_scale: divisor of the appended base action, rad/s^3.
+        clip_base: clip u_base to the env's action bound before adding the residual
+            (:mod:`agents.learning.residual`).
     """
 
     def __init__(self, venv: VecEnv, base_policy: Any, scale: float, base_obs_scale: float,
-                 include_base_action_in_obs: bool = False):
+                 include_base_action_in_obs: bool = False, clip_base: bool = False):
         if not (np.isfinite(scale) and scale > 0):
             raise ValueError(f"scale must be finite and > 0 (rad/s^3), got {scale!r}")
         self.base_policy = base_policy
         self.scale = float(scale)
         self.u_max, self.u_per_action = _u_max_and_per_action(venv)  # rad/s^3, per unit action
         self.action_scale = self.scale / self.u_per_action
+        self.base_bound = self.u_max / self.u_per_action if clip_base else None
         self.include_base_action_in_obs = bool(include_base_action_in_obs)
         self.base_obs_scale = float(base_obs_scale)
         obs_space = venv.observation_space
@@ -174,7 +177,7 @@ class VecResidualAction(VecEnvWrapper):
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
         u_base = self._u_base if self._u_base is not None else self._base_action(self._obs,
                                                                                  self._starts)
-        return u_base + self.action_scale * a
+        return residual_input(u_base, a, self.action_scale, self.base_bound)
 
     def observe(self, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
         """What the agent sees of the raw observations after a step (:func:`step_maps`; the
@@ -300,7 +303,8 @@ def build_vec_env(cfg: Mapping[str, Any], residual: bool, n: int, evaluation: bo
         if scale is None:
             scale = getattr(getattr(template.config, "reward", None), "effort_scale", 1e3)
         venv = VecResidualAction(venv, base_controller(cfg, template), float(r.get("scale", 1e3)),
-                                 float(scale), bool(r.get("include_base_action_in_obs", False)))
+                                 float(scale), bool(r.get("include_base_action_in_obs", False)),
+                                 bool(r.get("clip_base", False)))
     else:
         venv = VecRescaleAction(venv, cfg["scratch"].get("u_limit"))
     _, keep = feature_names(cfg, template, residual)

@@ -176,3 +176,45 @@ def test_scratch_u_limit_is_rad_s3_capped_at_the_supply_on_an_rl_id(u_limit, wan
     for a in (1.0, -1.0):
         u, _ = LearnedPolicy(None, None, resolved, actor=_fixed_actor(a)).predict(obs)
         assert float(u[0]) == pytest.approx(a * want, rel=1e-6)
+
+
+
+@pytest.mark.parametrize("clip_base", [False, True])
+def test_clip_base_gives_a_saturated_base_back_to_the_residual(clip_base):
+    """On the paper plant bounded at u_max = 5000 rad/s^3 the paper controller's first sample
+    asks for far more: without clip_base, a = -1 (scale 2000) leaves the applied input at the
+    bound; with it, it takes 2000 rad/s^3 off. (On the RL ids the task adapter already clips
+    the base to the supply.) Single env, vector env and loader agree."""
+    from agents.learning.vec_envs import VecResidualAction, vector_env
+
+    cfg = load_train_config("ppo", overrides={"env_overrides": {"t_final": 1.0, "u_max": 5000.0},
+                                              "residual.scale": 2000.0, "obs_exclude": [],
+                                              "residual.clip_base": clip_base})
+    env = build_env(cfg, residual=True)
+    base = env.unwrapped
+    obs, _ = env.reset(seed=3)
+    _, _, _, _, info = env.step(np.array([-1.0], dtype=np.float32))
+    assert abs(info["u_base"]) > 5000.0 + 2000.0  # the base asks for far more than the bound
+    s = np.sign(info["u_base"])
+    if clip_base:
+        assert info["u_total"] == pytest.approx(s * 5000.0 - 2000.0, rel=1e-9)
+        assert info["u"] == pytest.approx(s * 5000.0 - 2000.0, rel=1e-9)  # applied
+    else:
+        assert info["u_total"] == pytest.approx(info["u_base"] - 2000.0, rel=1e-9)
+        assert info["u"] == pytest.approx(s * 5000.0, rel=1e-9)  # still the bound
+    rec = _RecordActions(vector_env(cfg, 1))
+    venv = VecResidualAction(rec, base_controller(cfg, base), 2000.0, 1e3, clip_base=clip_base)
+    venv.seed(3)
+    venv.reset()
+    venv.step(np.full((1, 1), -1.0, dtype=np.float32))
+    assert rec.actions[0, 0] == pytest.approx(info["u_total"], rel=1e-6)
+    resolved = {"residual_agent": True, "feature_indices": list(range(base.observation_space.shape[0])),
+                "obs_dim": base.observation_space.shape[0], "backend": "sb3",
+                "env_resolved": base.resolved_config(),
+                "residual_resolved": {"scale": 2000.0, "include_base_action_in_obs": False,
+                                      "base_obs_scale": env.get_wrapper_attr("base_obs_scale"),
+                                      "clip_base": clip_base}}
+    policy = LearnedPolicy(None, None, resolved, base_controller(cfg, base), actor=_fixed_actor(-1.0))
+    policy.reset(3)
+    u, _ = policy.predict(obs)
+    assert float(u[0]) == pytest.approx(info["u_total"], rel=1e-6)
