@@ -77,6 +77,8 @@ CONSTRAINT_MODES = ("off", "penalize", "terminate")
 INFO_DTYPES = {"constraint_current": np.float64, "constraint_voltage": np.float64,
                "constraint_speed": np.float64, "constraint_violated": np.bool_}
 
+_DEGREE_KEYS = tuple(f"constraint_{name}" for name in CONSTRAINT_NAMES)
+
 SUPPLY_VOLTAGE = 24.0  # V (issue 10; configs/train/dawson1994_v24.yaml)
 _R, _K_B = 5.0, 0.9  # Ohm, V s/rad (Table 1; equal in both presets)
 
@@ -149,10 +151,13 @@ def monitor(x2, x3, u, M, L, cfg: ConstraintConfig) -> dict:
     """
     values = constraint_values(x2, x3, u, M, L)
     out = {}
-    if all(isinstance(v, float) for v in values):
-        for name, value, limit in zip(CONSTRAINT_NAMES, values, cfg.limits()):
-            out[f"constraint_{name}"] = violation_degree(value, limit, cfg.soft_margin)
-        out["constraint_violated"] = not all(abs(v) <= lim for v, lim in zip(values, cfg.limits()))
+    if isinstance(values[0], float) and isinstance(values[1], float) and isinstance(x2, float):
+        # The single env: Python floats and bool out (numpy scalars in are converted).
+        violated = False
+        for key, value, limit in zip(_DEGREE_KEYS, values, cfg.limits()):
+            out[key] = float(violation_degree(value, limit, cfg.soft_margin))
+            violated = violated or not abs(value) <= limit
+        out["constraint_violated"] = violated
         return out
     violated = False
     with np.errstate(invalid="ignore"):

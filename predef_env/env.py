@@ -95,10 +95,12 @@ from predef_env.plant import (
 from predef_env.quantizer import Quantizer, make_quantizer
 from predef_env.reference import Reference, make_reference
 from predef_env.step_terms import (
+    clip_entries,
     end_penalty,
     episode_constants,
     load_disturbance,
     max_q_factor,
+    noisy_state,
     observation_entries,
     observation_names,
     out_of_bounds,
@@ -226,6 +228,7 @@ class QuantizedElectromechEnv(gym.Env):
         if cfg.normalize_obs:
             high = high / self.obs_scale
         self._obs_high = high.astype(np.float32)
+        self._high_list = self._obs_high.tolist()
         # The most a step that does not end the episode costs (step_terms.worst_step_cost): the
         # end penalties "remaining" charge it for every step left to t_final.
         self.worst_step_cost: float = worst_step_cost(
@@ -399,25 +402,20 @@ class QuantizedElectromechEnv(gym.Env):
     def _observation(self, yr: list[float], diverged: bool = False) -> np.ndarray:
         x = self._x
         if self._noisy:
-            x = [v + s * float(self.np_random.normal()) if s else v
-                 for v, s in zip(x, self.noise_std)]
+            x = noisy_state(x, self.noise_std, self.np_random)
         obs = observation_entries(x, yr, self._k * self.dt / self.T, self._q * self._q_factor)
         if self._inv_scale is not None:
             obs = [v * s for v, s in zip(obs, self._inv_scale)]
-        out = np.array(obs, dtype=np.float32)
-        if self._noisy or diverged:
-            # diverged (or noisy) state: keep the observation finite and inside the space
-            out = np.clip(np.nan_to_num(out, nan=0.0), -self._obs_high, self._obs_high)
-        return out
+        if self._noisy or diverged:  # keep the observation finite and inside the space
+            obs = clip_entries(obs, self._high_list)
+        return np.array(obs, dtype=np.float32)
 
     def _info(self, yr: list[float], u: float, diverged: bool, clipped: bool) -> dict[str, Any]:
         info = step_info(self._k * self.dt, u, self._q, self._x[0] - yr[0], yr[0],
                          self.quantizer.switches, diverged, clipped)
         if self.constraint_mode != "off":
             x = self._x
-            degrees = monitor(x[1], x[2], u, self._M, self._L, self.config.constraints)
-            info.update({k: (bool(v) if k == "constraint_violated" else float(v))
-                         for k, v in degrees.items()})
+            info.update(monitor(x[1], x[2], u, self._M, self._L, self.config.constraints))
         return info
 
     def render(self) -> np.ndarray | None:

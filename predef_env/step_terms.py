@@ -6,7 +6,8 @@ the same numbers (floats take plain-float paths: numpy on a scalar costs microse
 :func:`scalar_action` and :func:`out_of_bounds` (the single env's action and divergence
 check), :func:`task_reward` (the default reward), :func:`worst_step_cost` and
 :func:`end_penalty` (what ending an episode costs), :func:`observation_names` and
-:func:`observation_entries` (the observation layout), :func:`step_info` (the ``info`` keys),
+:func:`observation_entries` (the observation layout; :func:`noisy_state` and
+:func:`clip_entries` for the single env), :func:`step_info` (the ``info`` keys),
 :func:`load_disturbance` (d on x2) and :func:`episode_constants` / :func:`max_q_factor`
 (per-episode constants of the true plant). Units as in :mod:`predef_env.env`: t in s, e in
 rad, u and Q(u) in rad/s^3, d in rad/s^2.
@@ -40,8 +41,8 @@ from predef_env.config import REMAINING
 from predef_env.env_config import RewardConfig
 
 __all__ = ["scalar_action", "out_of_bounds", "task_reward", "worst_step_cost", "end_penalty",
-           "observation_names", "observation_entries", "step_info", "load_disturbance",
-           "episode_constants", "max_q_factor"]
+           "observation_names", "observation_entries", "noisy_state", "clip_entries", "step_info",
+           "load_disturbance", "episode_constants", "max_q_factor"]
 
 
 def scalar_action(action) -> float:
@@ -127,6 +128,21 @@ def observation_entries(x, yr, t_over_T, q) -> list:
     or an (n,) array (vector env, x and yr given as sequences of columns).
     """
     return [*x, *yr, x[0] - yr[0], t_over_T, q]
+
+
+def noisy_state(x, noise_std, rng: np.random.Generator) -> list[float]:
+    """x plus measurement noise N(0, s_i^2) on the states with s_i > 0 (floats; one draw per
+    noisy state, in state order, as that many ``rng.normal()`` calls)."""
+    z = iter(rng.normal(size=sum(1 for s in noise_std if s)).tolist())
+    return [v + s * next(z) if s else v for v, s in zip(x, noise_std)]
+
+
+def clip_entries(entries, high) -> list[float]:
+    """Observation entries (floats) inside [-high, high], NaN as 0. Cast to float32 after,
+    they equal ``np.clip(np.nan_to_num(float32(entries), nan=0), -high, high)`` for a float32
+    ``high`` (given as floats: rounding to float32 is monotone and keeps high)."""
+    return [0.0 if v != v else (h if v > h else (-h if v < -h else v))
+            for v, h in zip(entries, high)]
 
 
 def step_info(t, u, q, e, yr, switches, diverged, clipped) -> dict[str, Any]:
