@@ -137,6 +137,44 @@ def test_fast_eval_callback_equals_evaluate_policy(algo, residual):
                                rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("include_base", [False, True], ids=["scratch", "residual_base_in_obs"])
+def test_step_maps_step_as_the_stack(include_base):
+    """step_maps' step (no per-row infos) gives the stack's observations, rewards and dones
+    exactly, through episode ends; stacks it does not know are stepped as they are (None)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.learning.vec_envs import VecFixedSeeds, build_vec_env, step_maps
+
+    residual = include_base
+    over = {**SHORT, "residual.include_base_action_in_obs": include_base}
+    cfg = load_train_config("ppo", overrides=over)
+
+    def stack():
+        ev = VecNormalize(VecFixedSeeds(build_vec_env(cfg, residual, 3, evaluation=True), [7, 8, 11]),
+                          training=False, norm_reward=False)
+        ev.obs_rms.mean = np.linspace(-0.1, 0.1, ev.observation_space.shape[0])
+        ev.obs_rms.var = np.linspace(0.5, 2.0, ev.observation_space.shape[0])
+        return ev
+
+    ref, fast = stack(), stack()
+    maps = step_maps(fast)
+    assert maps is not None and maps.monitored
+    np.testing.assert_array_equal(ref.reset(), fast.reset())
+    rng = np.random.default_rng(0)
+    n_done = 0
+    for _ in range(2 * ref.get_attr("n_steps")[0] + 5):  # two episodes per row and more
+        a = rng.uniform(-1, 1, (3, 1)).astype(np.float32)
+        obs, reward, done, _ = ref.step(a)
+        obs_f, reward_f, done_f = maps.step(a)
+        np.testing.assert_array_equal(obs_f, obs)
+        np.testing.assert_array_equal(reward_f, reward)
+        np.testing.assert_array_equal(done_f, done)
+        n_done += int(done.sum())
+    assert n_done >= 6
+    training = VecNormalize(build_vec_env(cfg, residual, 2))  # updates statistics per step
+    assert step_maps(training) is None
+
+
 @pytest.mark.parametrize(("algo", "residual"), [("ppo", False), ("ppo", True), ("sac", False),
                                                 ("td3", True)])
 def test_saved_actor_is_the_models_actor(algo, residual, tmp_path):
