@@ -11,7 +11,11 @@ env_overrides:
   t_final: 25.0                  # s; training episodes end 5 s after T_j (evaluation: the full 40 s)
 eval_env_overrides: {}
 obs_exclude: [t_over_T]          # time-invariant policy (see agents/learning/training.py docstring)
-normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
+# norm_reward false (it was true): on the RL ids VecNormalize's reward scaling divides every
+# reward by a running return std that the end penalty's returns of about -4000 inflate, and
+# PPO from scratch then stalled (best evaluation return 100 and 50 on seeds 0 and 1, against
+# 190 without it: results/rl/norm_reward/summary.md, bash results/rl/norm_reward/run.sh).
+normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0, clip_reward: 10.0}
 eval:
   freq: 20000                    # env steps between EvalCallback evaluations (~1 s each: 4000 steps)
   n_episodes: 3                  # held-out seeds 100000.. (full 40 s episodes)
