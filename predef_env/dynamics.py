@@ -320,7 +320,10 @@ class PerRowIntegrator:
         # EW = [E | W1 W2 W3 col 1] on (x, s(x), s(a) + s(b), s(c)).
         self._GP = np.zeros((3, 4, self.n))
         self._EW = np.zeros((3, 6, self.n))
-        self._F1, self._F2, self._P2 = (np.zeros((3, self.n)) for _ in range(3))
+        # The held inputs' columns: [F | P][:, :, (1, 2)], so (f, pq) = H (d, q) in one einsum.
+        self._H = np.zeros((2, 3, 2, self.n))
+        self._neg_c = np.zeros(self.n)  # -N/M: s(z) = -N/M sin z_0
+        self._n_all = self._n_sub = 1  # fewest and most sub-steps of a row
         self._tails: list | None = None
 
     def set_plants(self, rows: np.ndarray, params: ElectromechParams) -> None:
@@ -337,8 +340,10 @@ class PerRowIntegrator:
                 rate = np.maximum(rate, np.max(np.abs(np.linalg.eigvals(A)), axis=-1))
             sub = auto_substeps(self.dt, rate)
         self.substeps[rows] = sub
+        self._n_all, self._n_sub = int(self.substeps.min()), int(self.substeps.max())
         self._tails = None  # rows with extra sub-steps, gathered again on the next advance
         self.n_over_m[rows] = c
+        self._neg_c[rows] = -c
         self.A[rows] = A
         if self.method == "etdrk4" and k:
             mats = etd_matrices_batch(A, self.dt / sub)
@@ -347,40 +352,49 @@ class PerRowIntegrator:
             self._EW[:, :3, rows] = np.moveaxis(mats["E"], 0, -1)
             for j, key in enumerate(("W1", "W2", "W3")):
                 self._EW[:, 3 + j, rows] = mats[key][:, :, 1].T
-            self._F1[:, rows] = mats["F"][:, :, 1].T
-            self._F2[:, rows] = mats["F"][:, :, 2].T
-            self._P2[:, rows] = mats["P"][:, :, 2].T
+            for j in (0, 1):
+                self._H[0, :, j, rows] = mats["F"][:, :, 1 + j]
+                self._H[1, :, j, rows] = mats["P"][:, :, 1 + j]
 
     def advance(self, x: np.ndarray, q: np.ndarray, d: np.ndarray | None = None) -> np.ndarray:
-        """States after one period: x (n, m), q (n,), held disturbance d (n,) -> (n, m)."""
+        """States after one period: x (n, m), q (n,), held disturbance d (n,) -> (n, m).
+
+        For ETDRK4 the result is a transposed view of a fresh (m, n) array (its columns
+        contiguous).
+        """
         x = np.asarray(x, dtype=float)
         q = np.asarray(q, dtype=float)
-        n_sub = int(self.substeps.max())
+        n_all, n_sub = self._n_all, self._n_sub
         if self.method == "rk4":
-            return self._rk4(x, q, d, n_sub, bool((self.substeps != n_sub).any()))
+            return self._rk4(x, q, d, n_sub, n_all != n_sub)
         Z = np.empty((6, x.shape[0]))  # x, s(x), s(a) + s(b), s(c): see _etd_substep
         Z[:3] = x.T
-        coef = (self._GP, self._EW, -self.n_over_m, self._F1, self._F2, self._P2)
-        n_all = int(self.substeps.min())
-        f, pq = _held_inputs(coef, q, d)
+        coef = (self._GP, self._EW, self._neg_c)
+        f, pq = _held_inputs(self._H, q, d)
         for _ in range(n_all):
             _etd_substep(Z, coef, f, pq)
-        # Rows with more sub-steps: the extra ones on those rows only.
+        # Rows with more sub-steps: the extra ones on those rows only (their held inputs
+        # and states gathered; rows 3.. of Z are rewritten by each sub-step).
         if n_all < n_sub:
             if self._tails is None:
                 self._tails = [self._rows_coef(np.flatnonzero(self.substeps > s))
                                for s in range(n_all, n_sub)]
             for live, sub_coef in self._tails:
-                Zl = Z[:, live]
-                sub_d = None if d is None else d[live]
-                _etd_substep(Zl, sub_coef, *_held_inputs(sub_coef, q[live], sub_d))
-                Z[:, live] = Zl
-        return Z[:3].T.copy()
+                Zl = np.empty((6, live.size))
+                Zl[:3] = Z[:3, live]
+                sub = (np.ascontiguousarray(v[:, live]) for v in (f, pq))
+                _etd_substep(Zl, sub_coef, *sub)
+                Z[:3, live] = Zl[:3]
+        return Z[:3].T
 
     def _rows_coef(self, live: np.ndarray) -> tuple[np.ndarray, tuple]:
-        """The ETDRK4 coefficients of rows ``live`` (for the rows with extra sub-steps)."""
-        return live, (self._GP[:, :, live], self._EW[:, :, live], -self.n_over_m[live],
-                      self._F1[:, live], self._F2[:, live], self._P2[:, live])
+        """The ETDRK4 coefficients of rows ``live`` (for the rows with extra sub-steps).
+
+        C-contiguous, as every operand of _etd_substep: einsum's loop order follows the
+        operands' memory layout, and only with n innermost does it sum left to right.
+        """
+        return live, tuple(np.ascontiguousarray(v[..., live])
+                           for v in (self._GP, self._EW, self._neg_c))
 
     def _rk4(self, x, q, d, n_sub, ragged):
         h = (self.dt / self.substeps)[:, None]
@@ -405,12 +419,17 @@ class PerRowIntegrator:
         return x
 
 
-def _held_inputs(coef: tuple, q: np.ndarray, d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """f = F (0, d, q) and pq = P (0, d, q) (3, n), as advance_one (its d = 0 is no d term)."""
-    GP, _, _, F1, F2, P2 = coef
+def _held_inputs(H: np.ndarray, q: np.ndarray, d: np.ndarray | None) -> np.ndarray:
+    """(f, pq) (2, 3, n): f = F (0, d, q), pq = P (0, d, q), as advance_one (d = 0: no d term).
+
+    H (2, 3, 2, n) holds columns 1 and 2 of F and of P; a sum of two products is the same
+    in either order, so the einsum gives advance_one's numbers.
+    """
     if d is None:
-        return F2 * q, P2 * q
-    return F1 * d + F2 * q, GP[:, 3] * d + P2 * q
+        return H[:, :, 1] * q
+    dq = np.empty((2, q.size))
+    dq[0], dq[1] = d, q
+    return np.einsum("oijn,jn->oin", H, dq)
 
 
 def _etd_substep(Z: np.ndarray, coef: tuple, f: np.ndarray, pq: np.ndarray) -> None:
@@ -421,7 +440,13 @@ def _etd_substep(Z: np.ndarray, coef: tuple, f: np.ndarray, pq: np.ndarray) -> N
     x, then s(x), s(a) + s(b) and s(c) (s(z) = -N/M sin z_0), which EW = [E | W1 W2 W3] and
     GP = [E2 | P] multiply.
     """
-    GP, EW, neg_c = coef[:3]
+    if Z.shape[1] == 1:  # einsum sums over j in another order for one column: use two
+        Z2 = np.repeat(Z, 2, axis=1)
+        _etd_substep(Z2, tuple(np.repeat(v, 2, axis=-1) for v in coef),
+                     np.repeat(f, 2, axis=-1), np.repeat(pq, 2, axis=-1))
+        Z[:3] = Z2[:3, :1]
+        return
+    GP, EW, neg_c = coef
     sin, einsum = np.sin, np.einsum
     X, su = Z[:3], Z[3]
     G0, p01, pq0 = GP[0, :3], GP[0, 3], pq[0]

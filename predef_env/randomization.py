@@ -98,7 +98,6 @@ class SubEnvRandomness:
             self._block = NOISE_BLOCK
             self._buf = np.zeros((n * NOISE_BLOCK, c))
             self._offset = np.arange(n) * NOISE_BLOCK
-            self._scale = self.noise_scale[:, None]
             self._pos = np.zeros(n, dtype=np.int64)  # next unused observation of the block
             self._avail = np.zeros(n, dtype=np.int64)  # observations drawn into the block
             self._left = np.zeros(n, dtype=np.int64)  # observations the episode may still use
@@ -201,7 +200,7 @@ class SubEnvRandomness:
         if rows is None and skip is None:  # every row: one gather from the blocks
             for i in np.flatnonzero(pos >= avail).tolist():
                 self._refill(i)
-            values = self._buf.take(self._offset + pos, axis=0).T * self._scale
+            values = self._gather(self._offset + pos)
             pos += 1
             return values
         rows = np.arange(self.n) if rows is None else rows
@@ -210,12 +209,22 @@ class SubEnvRandomness:
         for i in use[pos[use] >= avail[use]].tolist():
             self._refill(i)
         at = pos[use]
-        values = self._buf.take(self._offset[use] + at, axis=0).T * self._scale
+        values = self._gather(self._offset[use] + at)
         pos[use] = at + 1
         if draw is None:
             return values
         out = np.zeros((values.shape[0], rows.size))
         out[:, draw] = values
+        return out
+
+    def _gather(self, at: np.ndarray) -> np.ndarray:
+        """Scaled noise (c, len(at)) at buffer rows ``at``: one 1-D take per state (a take
+        along axis 0 of the (N B, c) buffer copies c values at a time, several times slower)."""
+        c = self.noise_cols.size
+        flat, at = self._buf.reshape(-1), at * c
+        out = np.empty((c, at.size))
+        for j in range(c):
+            np.multiply(flat.take(at + j if j else at), self.noise_scale[j], out=out[j])
         return out
 
     def _refill(self, i: int) -> None:
