@@ -63,6 +63,8 @@ class SB3VecEnvAdapter(VecEnv):
 
     def _info_list(self, info: dict[str, Any], source: dict[str, Any] | None = None,
                    rows: np.ndarray | None = None) -> list[dict[str, Any]]:
+        if self.info_keys == ():
+            return [{} for _ in range(self.num_envs)]
         keys = [k for k in info if not k.startswith("_") and k not in ("final_obs", "final_info")]
         if self.info_keys is not None:
             keys = [k for k in keys if k in self.info_keys]
@@ -118,9 +120,8 @@ class SB3VecEnvAdapter(VecEnv):
                 for i in rows.tolist():
                     infos[i]["terminal_observation"] = final[i]
                     self.reset_infos[i] = reset_info[i]
-        tl = (truncated & ~terminated).tolist()
-        for i, flag in enumerate(tl):
-            infos[i]["TimeLimit.truncated"] = flag
+        for row, flag in zip(infos, (truncated & ~terminated).tolist()):
+            row["TimeLimit.truncated"] = flag
         return obs, np.asarray(reward, dtype=np.float32), done, infos
 
     def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
