@@ -115,7 +115,6 @@ class _ThresholdIndex:
 
     def __init__(self, thr: np.ndarray, shift: int, key0: int, base: np.ndarray):
         self.thr, self.shift, self.key0, self.base = thr, shift, key0, base
-        self.last = base.size - 1
 
     @classmethod
     def build(cls, thr: np.ndarray) -> _ThresholdIndex | None:
@@ -139,9 +138,7 @@ class _ThresholdIndex:
         """count(t_i < a) for a (n,) >= 0 (not NaN); int64 (n,)."""
         b = a.view(np.int64) >> self.shift
         b -= self.key0
-        np.maximum(b, 0, out=b)
-        np.minimum(b, self.last, out=b)
-        c = self.base.take(b)
+        c = self.base.take(b, mode="clip")  # buckets below the first and above the last
         c += a > self.thr.take(c)
         return c
 

@@ -76,8 +76,8 @@ class MultiSineRows:
         np.cos(arg, out=trig[1])
         terms = coef * trig  # (pairs, 2, C, n): the terms of every derivative
         # Summed over components in order, as MultiSineReference accumulates them.
-        out = terms[:, :, 0].copy()
-        for c in range(1, terms.shape[2]):
+        out = terms[:, :, 0].copy() if terms.shape[2] == 1 else terms[:, :, 0] + terms[:, :, 1]
+        for c in range(2, terms.shape[2]):
             out += terms[:, :, c]
         return out.reshape(-1, arg.shape[1])[:self.order + 1]
 
