@@ -54,6 +54,7 @@ from predef_env.vector_info import (
     scatter_rows,
     stack_infos,
     with_masks,
+    x0_rows_of,
 )
 from predef_env.vector_render import VectorFrames
 from predef_env.vector_rows import EpisodeRows
@@ -213,7 +214,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         """
         n = self.num_envs
         seeds, idx, options = reset_arguments(seed, options, n, ("x0",))
-        x0_rows = self._x0_rows(options["x0"], idx) if "x0" in options else None
+        x0_rows = (x0_rows_of(options["x0"], idx, (n, self.order), self._env.check_x0)
+                   if "x0" in options else None)
         obs, info = self._reset_rows(idx, seeds, x0_rows)
         if self._frames is not None:
             self._record(info, idx, reset=True)
@@ -225,19 +227,6 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         mask = np.zeros(n, dtype=np.bool_)
         mask[idx] = True
         return self._obs.copy(), with_masks(scatter_rows(info, idx, n), mask)
-
-    def _x0_rows(self, x0: Any, idx: np.ndarray) -> list[Any]:
-        """options['x0'] per row of idx, checked by the single env's check (env_config.check_state)."""
-        try:
-            arr = np.asarray(x0, dtype=float)
-        except (TypeError, ValueError):  # not numbers, or ragged: the single env's message
-            arr = None
-        if arr is None or arr.ndim <= 1:
-            return [self._env.check_x0(x0, "options['x0']")] * len(idx)
-        if arr.shape != (self.num_envs, self.order):
-            raise ConfigError(f"options['x0'] must have shape ({self.order},) or "
-                              f"({self.num_envs}, {self.order}), got {arr.shape}")
-        return [self._env.check_x0(arr[i], f"options['x0'][{i}]") for i in idx.tolist()]
 
     def _reset_rows(self, idx: np.ndarray, seeds: Sequence[int | None] | None,
                     x0_rows: list[Any] | None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -264,7 +253,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         k = np.zeros(len(idx), dtype=np.int64)
         yr = self._rows.yr(k, idx)
         zeros = np.zeros(len(idx))
-        obs = self._observation(x0, yr, k, zeros, idx, None)
+        obs = self._observation(x0, yr, zeros, zeros, idx, None)
         false = np.zeros(len(idx), dtype=np.bool_)
         info = step_info(zeros.copy(), zeros.copy(), zeros.copy(), x0[:, 0] - yr[0], yr[0].copy(),
                          np.zeros(len(idx), dtype=np.int64), false, false.copy())
@@ -336,8 +325,10 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
     def _step_arrays(self, u: np.ndarray, pending: np.ndarray, any_pending: bool) -> tuple:
         """Step all rows with the batched kernels (rows in ``pending`` give placeholders)."""
         with np.errstate(all="ignore"):  # ended (possibly non-finite) rows being replaced
-            clipped = np.abs(u) > self._a_max
-            u = np.clip(u, -self._a_max, self._a_max)
+            a_max = self._a_max
+            clipped = np.abs(u) > a_max
+            u = np.maximum(u, -a_max)  # np.clip, without its overhead
+            np.minimum(u, a_max, out=u)
             if self._row_qf is not None:  # action_units "supply_fraction": a -> u (rad/s^3)
                 u = u * self._row_upa
             q = self.quantizer.batch(u, self._qstate)
@@ -363,7 +354,8 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             self._x, self._q = x, q
             yr = self._rows.yr(k)
             x0 = x[:, 0]
-            e = np.where(np.isfinite(x0), x0 - yr[0], np.inf)
+            e_info = x0 - yr[0]
+            e = np.where(np.isfinite(x0), e_info, np.inf)
             t = k * self.dt
             steps_left, worst = self.n_steps - k, self._env.worst_step_cost
             reward = task_reward(e, u, t, diverged, self.config.reward, self.T,
@@ -379,9 +371,9 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             truncated = (k >= self.n_steps) & ~terminated
             skip = pending if any_pending else None
             qo = q if self._row_qf is None else q * self._row_qf
-            obs = self._observation(x, yr, k, qo, None, terminated, skip)
+            obs = self._observation(x, yr, t, qo, None, terminated, skip)
         # Fresh arrays: later resets write into the env's own q, x and switch counts in place.
-        info = step_info(t, u, q.copy(), x0 - yr[0], yr[0].copy(), self._switches.copy(), diverged,
+        info = step_info(t, u, q.copy(), e_info, yr[0].copy(), self._switches.copy(), diverged,
                          clipped)
         if self._constraint_mode != "off":
             info.update(degrees)
@@ -400,37 +392,32 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self._k += 1  # pending rows are reset (k = 0) after this step
         return obs, reward, terminated, truncated, stack_infos(infos, self._info_dtypes)
 
-    def _observation(self, x: np.ndarray, yr: np.ndarray, k: np.ndarray, q: np.ndarray,
+    def _observation(self, x: np.ndarray, yr: np.ndarray, t: np.ndarray, q: np.ndarray,
                      idx: np.ndarray | None, diverged: np.ndarray | None,
                      skip: np.ndarray | None = None) -> np.ndarray:
         """Observations (len, 2m+4) float32 as the single env's, for sub-environments idx.
 
-        Measurement noise is drawn from each sub-environment's generator (rows in ``skip``,
-        about to be reset, draw nothing).
+        Measurement noise (x + std z on the noisy states) is drawn from each sub-environment's
+        generator (rows in ``skip``, about to be reset, draw nothing).
         """
         cols = list(x.T)
-        if self._noisy:  # the noisy states: x + std z, as the single env adds them
+        if self._noisy:
             noise = self._rows.random.noise_columns(idx, skip)
             for j, c in enumerate(self._rows.random.noise_cols.tolist()):
                 cols[c] = cols[c] + noise[j]
-        entries = observation_entries(cols, yr, k * self.dt / self.T, q)
-        rows = x.shape[0]
-        out = np.empty((rows, len(entries)), dtype=np.float32)
+        entries = observation_entries(cols, yr, t / self.T, q)
+        out = np.empty((x.shape[0], len(entries)), dtype=np.float32)
         scale = self._inv_scale
         for j, col in enumerate(entries):  # column writes: faster than np.stack + astype
-            if scale is None:
-                out[:, j] = col
-            else:
-                np.multiply(col, scale[j], out=out[:, j])
+            out[:, j] = col if scale is None else col * scale[j]
         # Diverged (or noisy) rows: keep the observation finite and inside the space. Only
-        # diverged rows can hold NaN; noise can push any row past a bound. The bounds tiled
-        # to (N, 2m+4): np.clip against (2m+4,) broadcasts slowly.
+        # diverged rows can hold NaN; noise can push any row past a bound. (Bounds tiled to
+        # (N, 2m+4): np.clip against (2m+4,) broadcasts slowly.)
         if self._noisy:
-            np.minimum(out, self._obs_high_rows[:rows], out=out)
-            np.maximum(out, self._obs_low_rows[:rows], out=out)
+            np.minimum(out, self._obs_high_rows[:len(out)], out=out)
+            np.maximum(out, self._obs_low_rows[:len(out)], out=out)
         if diverged is not None and diverged.any():
-            high = self._obs_high
-            r = np.flatnonzero(diverged)
+            high, r = self._obs_high, np.flatnonzero(diverged)
             out[r] = np.clip(np.nan_to_num(out[r], nan=0.0), -high, high)
         return out
 

@@ -9,7 +9,7 @@ quantizer_switches int64, diverged and action_clipped bool) plus, with a constra
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,8 +18,8 @@ from gymnasium.vector import AutoresetMode
 from predef_env.config import ConfigError
 from predef_env.constraints import INFO_DTYPES as CONSTRAINT_INFO_DTYPES
 
-__all__ = ["INFO_DTYPES", "as_autoreset_mode", "reset_arguments", "with_masks", "stack_infos",
-           "scatter_rows"]
+__all__ = ["INFO_DTYPES", "as_autoreset_mode", "reset_arguments", "x0_rows_of", "with_masks",
+           "stack_infos", "scatter_rows"]
 
 INFO_DTYPES = {"t": np.float64, "u": np.float64, "q": np.float64, "e": np.float64,
                "yr": np.float64, "quantizer_switches": np.int64, "diverged": np.bool_,
@@ -66,6 +66,25 @@ def reset_arguments(seed: int | Sequence[int | None] | None, options: Mapping[st
     if not mask.any():
         raise ValueError("options['reset_mask'] must contain at least one True value")
     return seeds, np.flatnonzero(mask), options
+
+
+def x0_rows_of(x0: Any, idx: np.ndarray, shape: tuple[int, int],
+               check: Callable[[Any, str], Any]) -> list[Any]:
+    """``options["x0"]`` ((m,) for all rows or ``shape`` = (n, m)) as one x(0) per row of idx.
+
+    ``check(value, name)`` validates one x(0) (the single env's ``check_x0``, which also
+    words the error for values that are not numbers or ragged).
+    """
+    try:
+        arr = np.asarray(x0, dtype=float)
+    except (TypeError, ValueError):  # not numbers, or ragged: the single env's message
+        arr = None
+    if arr is None or arr.ndim <= 1:
+        return [check(x0, "options['x0']")] * len(idx)
+    if arr.shape != shape:
+        raise ConfigError(f"options['x0'] must have shape ({shape[1]},) or {shape}, "
+                          f"got {arr.shape}")
+    return [check(arr[i], f"options['x0'][{i}]") for i in idx.tolist()]
 
 
 def with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
