@@ -125,18 +125,22 @@ def one_repeat(tmp: Path, sbx: bool) -> dict[str, float]:
         for steps in (PPO_BUDGETS if algo == "ppo" else (TRAIN_STEPS[algo],)):
             key = _key(algo, steps)
             r[f"predef {key}"], r[f"learn {key}"], r[f"outside {key}"] = train_rate(
-                algo, tmp / key.replace(" ", "_"), steps=steps)
+                algo, tmp / _run_dir(algo, steps), steps=steps)
         if sbx:
             r[f"predef sbx {algo}"], r[f"learn sbx {algo}"], _ = train_rate(
                 algo, tmp / f"{algo}_sbx", "sbx")
     r["eval sb3 s"], r["eval batched s"] = evaluation_times()
-    r["evaluate s"] = _predef(["evaluate", "--policy", str(tmp / _key("ppo", PPO_BUDGETS[0])),
+    r["evaluate s"] = _predef(["evaluate", "--policy", str(tmp / _run_dir("ppo", PPO_BUDGETS[0])),
                                "--episodes", str(EVAL_EPISODES), "--out", str(tmp / "eval")])
     return r
 
 
 def _key(algo: str, steps: int) -> str:
     return f"{algo} {steps}"
+
+
+def _run_dir(algo: str, steps: int) -> str:
+    return f"{algo}_{steps}"
 
 
 def _stat(values: list[float], fmt: str) -> str:
