@@ -27,9 +27,9 @@ Two entry points share the matrices: :meth:`HeldInputIntegrator.advance` for a b
 states (arrays, the vector environment) and :meth:`HeldInputIntegrator.advance_one` for one
 state as plain floats (the single environment; numpy overhead dominates at n = 1).
 :class:`PerRowIntegrator` is the same scheme with one electromechanical plant per row (the
-vector environment with parameter randomisation): its matrices come from one stacked matrix
-exponential per batch of resets, and its step is :meth:`~HeldInputIntegrator.advance_one`'s
-arithmetic on (n,) columns.
+vector environment with parameter randomisation): its matrices come from
+:func:`predef_env.etd_batch.etd_matrices_batch` once per batch of resets, and its step is
+:meth:`~HeldInputIntegrator.advance_one`'s arithmetic on (n,) columns, bit for bit.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from predef_env.config import check_choice, check_positive
+from predef_env.etd_batch import etd_matrices_batch, expm_batch
 from predef_env.plant import (
     ElectromechanicalPlant,
     ElectromechParams,
@@ -47,65 +48,10 @@ from predef_env.plant import (
     electromech_linear_part,
 )
 
-__all__ = ["HeldInputIntegrator", "PerRowIntegrator", "expm_batch", "phi_functions",
-           "etd_matrices", "auto_substeps"]
+__all__ = ["HeldInputIntegrator", "PerRowIntegrator", "phi_functions", "etd_matrices",
+           "auto_substeps"]
 
 _H_RATE_TARGET = 0.05  # h * rate per sub-step: 1e-6 relative accuracy with margin (tests)
-
-
-# Pade coefficients b_0..b_m and the 1-norm bounds theta_m of Higham (SIAM J. Matrix Anal.
-# Appl. 26, 2005), Table 2.3 / eq. (2.2): degree m is accurate to unit roundoff below theta_m.
-_PADE = {
-    3: (0.01495585217958292, (120.0, 60.0, 12.0, 1.0)),
-    5: (0.2539398330063230, (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0)),
-    7: (0.9504178996162932, (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0,
-                             56.0, 1.0)),
-    9: (2.097847961257068, (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0,
-                            30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0)),
-    13: (5.371920351148152, (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
-                             1187353796428800.0, 129060195264000.0, 10559470521600.0,
-                             670442572800.0, 33522128640.0, 1323241920.0, 40840800.0, 960960.0,
-                             16380.0, 182.0, 1.0)),
-}
-
-
-def expm_batch(X: np.ndarray) -> np.ndarray:
-    """e^X for a stack of square matrices X (..., m, m), as stacked numpy operations.
-
-    Scaling and squaring with a diagonal Pade approximant (Higham 2005): the degree is the
-    smallest in (3, 5, 7, 9, 13) whose bound covers the largest 1-norm of the stack (13 with
-    scaling beyond that); each matrix is scaled by its own 2^-s and squared s times. Agrees
-    with ``scipy.linalg.expm`` (which loops over a stack in Python) to rounding.
-    """
-    X = np.asarray(X, dtype=float)
-    if X.size == 0:
-        return X.copy()
-    eye = np.eye(X.shape[-1])
-    norm = np.max(np.sum(np.abs(X), axis=-2), axis=-1)  # 1-norm of each matrix
-    s = np.zeros(norm.shape, dtype=np.int64)
-    degree = next((d for d in (3, 5, 7, 9) if norm.max() <= _PADE[d][0]), 13)
-    if degree == 13:
-        s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / _PADE[13][0]))).astype(np.int64)
-        X = X / np.exp2(s)[..., None, None]
-    b = _PADE[degree][1]
-    X2 = X @ X
-    if degree == 13:
-        X4 = X2 @ X2
-        X6 = X4 @ X2
-        U = X @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2)
-                 + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
-        V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 \
-            + b[0] * eye
-    else:
-        powers = [eye, X2]
-        for _ in range(2, degree // 2 + 1):
-            powers.append(powers[-1] @ X2)
-        U = X @ sum(b[2 * j + 1] * P for j, P in enumerate(powers))
-        V = sum(b[2 * j] * P for j, P in enumerate(powers))
-    R = np.linalg.solve(V - U, V + U)
-    for j in range(int(s.max(initial=0))):
-        R = np.where((s > j)[..., None, None], R @ R, R)
-    return R
 
 
 def phi_functions(X: np.ndarray, k_max: int = 3) -> list[np.ndarray]:
@@ -133,32 +79,6 @@ def etd_matrices(A: np.ndarray, h: float | np.ndarray) -> dict[str, np.ndarray]:
     E2, p1_half = phi_functions(A * h / 2, 1)
     return {"E": E, "E2": E2, "P": (h / 2) * p1_half, "W1": h * (p1 - 3 * p2 + 4 * p3),
             "W2": h * 2 * (p2 - 2 * p3), "W3": h * (4 * p3 - p2), "F": h * p1}
-
-
-def etd_matrices_batch(A: np.ndarray, h: np.ndarray) -> dict[str, np.ndarray]:
-    """:func:`etd_matrices` for a stack A (k, m, m) with steps h (k,), in one batched expm.
-
-    With t = h/2, the exponential of the block matrix ``t [[A, I, 0, 0], [0, 0, I, 0],
-    [0, 0, 0, I], [0, 0, 0, 0]]`` has the top block row ``[e^{tA}, t phi_1(tA), t^2 phi_2(tA),
-    t^3 phi_3(tA)]`` (the half step: E2 and P), and its square that of 2t = h (the full
-    step). The block's norm is about h |A|, so a low Pade degree suffices (no norm-1
-    identity blocks as in :func:`phi_functions`). Agrees with :func:`etd_matrices` to
-    rounding.
-    """
-    A = np.asarray(A, dtype=float)
-    k, m = A.shape[0], A.shape[-1]
-    h = np.asarray(h, dtype=float).reshape(k, 1, 1)
-    t = h / 2
-    big = np.zeros((k, 4 * m, 4 * m))
-    big[:, :m, :m] = A * t
-    for j in range(3):
-        big[:, j * m:(j + 1) * m, (j + 1) * m:(j + 2) * m] = t * np.eye(m)
-    R = expm_batch(big)
-    top = R[:, :m, :] @ R  # top block row of e^{h block} = (e^{t block})^2
-    H1, H2, H3 = (top[:, :, j * m:(j + 1) * m] for j in (1, 2, 3))  # h^j phi_j(hA)
-    return {"E": top[:, :, :m], "E2": R[:, :m, :m], "P": R[:, :m, m:2 * m],
-            "W1": H1 - 3 * H2 / h + 4 * H3 / h**2, "W2": 2 * H2 / h - 4 * H3 / h**2,
-            "W3": 4 * H3 / h**2 - H2 / h, "F": H1}
 
 
 def auto_substeps(dt: float, rate: float | np.ndarray) -> int | np.ndarray:
@@ -292,10 +212,10 @@ class PerRowIntegrator:
     rows new parameters (a batch from :meth:`ElectromechParams.scaled
     <predef_env.plant.ElectromechParams.scaled>`): their sub-step counts (automatic as in
     :class:`HeldInputIntegrator`, per row, unless ``substeps`` is given) and matrices (one
-    stacked expm for the batch). :meth:`advance` steps all rows: for ETDRK4 the arithmetic
-    of :meth:`HeldInputIntegrator.advance_one` on (n,) columns (the same numbers as each
-    row's own integrator, up to numpy's sin against math.sin), for RK4 the batched RK4 with
-    per-row A. Rows with fewer sub-steps than others keep their state on the extra ones.
+    :func:`~predef_env.etd_batch.etd_matrices_batch` for the batch). :meth:`advance` steps
+    all rows: for ETDRK4 the arithmetic of :meth:`HeldInputIntegrator.advance_one` on (n,)
+    columns (the same numbers as advance_one with these matrices; they agree with each row's
+    own integrator's to rounding), for RK4 the batched RK4 with per-row A. Rows with fewer sub-steps than others keep their state on the extra ones.
 
     Args:
         n: number of rows.
