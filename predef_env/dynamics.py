@@ -215,7 +215,8 @@ class PerRowIntegrator:
     :func:`~predef_env.etd_batch.etd_matrices_batch` for the batch). :meth:`advance` steps
     all rows: for ETDRK4 the arithmetic of :meth:`HeldInputIntegrator.advance_one` on (n,)
     columns (the same numbers as advance_one with these matrices; they agree with each row's
-    own integrator's to rounding), for RK4 the batched RK4 with per-row A. Rows with fewer sub-steps than others keep their state on the extra ones.
+    own integrator's to rounding), for RK4 the batched RK4 with per-row A. Rows with fewer
+    sub-steps than others keep their state on the extra ones.
 
     Args:
         n: number of rows.

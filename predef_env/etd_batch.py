@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -101,7 +101,7 @@ def etd_matrices_batch(A: np.ndarray, h: np.ndarray) -> dict[str, np.ndarray]:
     return dict(zip(("E", "E2", "P", "F", "W1", "W2", "W3"), np.moveaxis(mats, -1, 1)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _taylor_coefficients(J: int) -> np.ndarray:
     """(7, J+1): the weight of (hA)^j in E, E2, P/h, F/h, W1/h, W2/h, W3/h.
 

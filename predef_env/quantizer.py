@@ -103,12 +103,10 @@ class _LevelTable:
 class _ThresholdIndex:
     """count(t_i < a) for sorted thresholds t and a >= 0, exactly, without a binary search.
 
-    For non-negative floats the bit pattern (as int64) is monotone in the value, so its top
-    bits ``key = bits >> shift`` cut [0, inf) into buckets of consecutive floats. With a
-    shift at which no two thresholds share a bucket, ``base[b]`` = count(t_i below bucket b)
-    and count(t_i < a) = base[b] + (a > t[base[b]]) for a in bucket b. Two table lookups
-    and a comparison per value, where ``np.searchsorted`` makes a dozen unpredictable
-    branches.
+    The bit pattern (int64) of a float >= 0 is monotone in its value: its top bits ``bits >>
+    shift`` cut [0, inf) into buckets. At a shift where no two t_i share a bucket, with
+    ``base[b]`` = count(t_i below bucket b), count(t_i < a) = base[b] + (a > t[base[b]]):
+    two lookups and a comparison, where ``np.searchsorted`` branches unpredictably.
     """
 
     MAX_BUCKETS = 1 << 16
@@ -302,11 +300,8 @@ class HysteresisQuantizer(Quantizer):
         return self._interval_batch(a)
 
     def _interval_batch(self, a: np.ndarray) -> np.ndarray:
-        """:meth:`interval_batch` for a (n,) >= 0 within the thresholds (already grown).
-
-        With c = count(t_i < a) (``searchsorted(t, a, "left")``), j = max(c - 1, 0) for a >=
-        t_0 and -1 below t_0 is c - (a != t_0).
-        """
+        """:meth:`interval_batch` for a within the thresholds. With c = count(t_i < a)
+        (searchsorted "left"), max(c - 1, 0) from t_0 on and -1 below t_0 is c - (a != t_0)."""
         index = self._thr_index
         count = (np.searchsorted(self._thr, a, side="left") if index is None
                  else index.count(a))
@@ -341,8 +336,7 @@ class HysteresisQuantizer(Quantizer):
         new = j + (du < 0)  # rising: j, falling: j + 1 (du == 0 keeps the code)
         code = np.where(keep, code, new)
         code[j < 0] = 0
-        # Magnitudes from the code table (level(code)); + 0.0 makes copysign's -0.0 at code 0
-        # the 0.0 of the scalar form.
+        # level(code) from the table; + 0.0: copysign's -0.0 at code 0 is the scalar form's 0.0
         q = np.copysign(self._code_level.take(code), u)
         q += 0.0
         state["u"], state["code"], state["q"] = u, code, q
