@@ -163,7 +163,7 @@ def test_scratch_u_limit_is_rad_s3_capped_at_the_supply_on_an_rl_id(u_limit, wan
     while not isinstance(venv, VecRescaleAction):
         venv = venv.venv
     assert venv.u_limit == pytest.approx(want)
-    np.testing.assert_allclose(venv._to_u(np.array([[1.0], [-1.0]])), [[want], [-want]], rtol=1e-6)
+    np.testing.assert_allclose(venv.to_u(np.array([[1.0], [-1.0]])), [[want], [-want]], rtol=1e-6)
     env.reset(seed=0)
     for a in (1.0, -1.0):  # the applied u (rad/s^3, info["u"]): +-u_limit or +-u_max
         _, _, _, _, info = env.step(np.array([a], dtype=np.float32))
