@@ -159,11 +159,13 @@ def training_lines(repeats: int, load, machine: str) -> list[str]:
         has_sbx = False
     runs = []
     start_load = load()
+    t0 = time.perf_counter()
     for i in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             runs.append(one_repeat(Path(tmp), has_sbx and i < SBX_REPEATS))
-        print(f"training repeat {i + 1}/{repeats}: {dumps_json(runs[-1], indent=None)}; load {load()}",
-              flush=True)
+        print(f"training repeat {i + 1}/{repeats}: {dumps_json(runs[-1], indent=None)}; load {load()}; "
+              f"{time.perf_counter() - t0:.0f} s so far", flush=True)
+    total_s = time.perf_counter() - t0
 
     def col(key: str) -> list[float]:
         return [r[key] for r in runs if key in r]
@@ -174,7 +176,8 @@ def training_lines(repeats: int, load, machine: str) -> list[str]:
     n_sbx = len(col("sbx ppo"))
     sbx_note = (f"; sbx columns: {n_sbx} repeat{'s' if n_sbx > 1 else ''} (`SBX_REPEATS`)"
                 if has_sbx else "")
-    lines = [f"Machine: {machine} (before the training repeats: {start_load}).", "",
+    lines = [f"Machine: {machine} (before the training repeats: {start_load}; the {repeats} "
+             f"repeats took {total_s / 60:.1f} min).", "",
              f"Training (`predef train`, whole command) and SB3/sbx on Pendulum-v1 (defaults, "
              f"learn() only), env-steps/s, median (min-max) over {repeats} repeats{sbx_note}. "
              f"\"outside learn()\": seconds of the command before and after `learn()` "
