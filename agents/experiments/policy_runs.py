@@ -102,21 +102,27 @@ def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
     import yaml
 
     runs = []
-    for folder in map(Path, results):
+    folders = list(map(Path, results))
+    for folder in folders:
         if not folder.is_dir():
             raise ConfigError(f"--results {folder}: no such folder")
+    # with two sweep tables or more, a row's agent is tagged with its folder (e.g. "ppo
+    # (verdict2)"), so that the same grid point of two studies stays two rows
+    tagged = sum((f / "results.csv").exists() for f in folders) > 1
+    for folder in folders:
         table = folder / "results.csv"
         if table.exists():
             with table.open() as fh:
                 for row in csv.DictReader(fh):
                     run_dir = PROJECT_ROOT / row["run_dir"]
                     s = _train_summary(run_dir)
-                    runs.append(PolicyRun(row["task"], row["agent"], int(row["seed"]), run_dir,
+                    agent = f"{row['agent']} ({folder.name})" if tagged else row["agent"]
+                    runs.append(PolicyRun(row["task"], agent, int(row["seed"]), run_dir,
                                           str(run_dir), None, int(row["budget"]),
                                           int(row["timesteps"]), s.get("stopped_by")))
                     best = _best_model_dir(run_dir)
                     if best is not None:  # the EvalCallback's best model, a row of its own
-                        runs.append(dataclasses.replace(runs[-1], agent=f"{row['agent']} [best]",
+                        runs.append(dataclasses.replace(runs[-1], agent=f"{agent} [best]",
                                                         run_dir=best, policy_spec=str(best)))
             continue
         # outside a sweep table every run is its own row, named by its budget and folder

@@ -178,7 +178,7 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
                     f"best run {best.agent} seed {top[0]}: {100 * top[1]:.1f} % settled, worst "
                     f"max|e| after T_j {top[2]:.3g} rad"))
     tuned = next((r for r in rows if r.task == v0 and r.agent == "tuned"), None)
-    res = [r for r in rows if r.task == v0 and r.learned and r.agent.endswith("_res_tuned")]
+    res = [r for r in rows if r.task == v0 and r.learned and "_res_tuned" in r.agent]
     t2 = "RL-v0: a residual on the tuned controller cuts its IAE by >= 50 % at 100 % settled"
     if tuned is None or not res:
         out.append((t2, "not yet measured", "no residual-on-tuned run on RL-v0 finished"))

@@ -132,3 +132,18 @@ def test_committed_analytic_rows_reproduce(task, name, tmp_path):
     fresh = policy_runs.read_episodes(tmp_path / "ev" / "episodes.csv")
     for key in ("return", "iae", "duration"):
         np.testing.assert_allclose(fresh[key], stored[key][:2], rtol=1e-9, err_msg=key)
+
+
+def test_two_sweep_tables_keep_their_rows_apart(tmp_path):
+    """The same grid point of two studies (e.g. a pilot and its rerun) is two rows, each
+    agent tagged with its folder; one table alone keeps the plain agent names."""
+    folders = []
+    for study in ("pilot", "rerun"):
+        folder = tmp_path / study
+        (folder / "ppo_s0").mkdir(parents=True)
+        (folder / "results.csv").write_text(
+            "point,task,agent,seed,budget,timesteps,run_dir\n"
+            f"RL-v0/ppo_s0,{rep.RL_TASKS[0]},ppo,0,1000,1000,{folder / 'ppo_s0'}\n")
+        folders.append(folder)
+    assert [r.agent for r in policy_runs.find_runs(folders)] == ["ppo (pilot)", "ppo (rerun)"]
+    assert [r.agent for r in policy_runs.find_runs(folders[:1])] == ["ppo"]
