@@ -133,8 +133,9 @@ class BatchedEvalCallback(EvalCallback):
         obs = env.reset()
         while not finished.all():
             a = actor(obs).reshape((n, *space.shape))
-            # policy.predict's map onto the action space: unscale (squashed) or clip
-            a = low + 0.5 * (a + 1.0) * (high - low) if squash else np.clip(a, low, high)
+            # policy.predict's map onto the action space: unscale (squashed) or clip (as
+            # np.clip, which spends microseconds more per call on it)
+            a = low + 0.5 * (a + 1.0) * (high - low) if squash else np.minimum(np.maximum(a, low), high)
             if maps is not None:
                 obs, rewards, dones = maps.step(a)
                 infos = None

@@ -174,7 +174,8 @@ class VecResidualAction(VecEnvWrapper):
         of :func:`step_maps`)."""
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
-        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
+        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        a = np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip(a, -1, 1), microseconds faster
         u_base = self._u_base if self._u_base is not None else self._base_action(self._obs,
                                                                                  self._starts)
         return residual_input(u_base, a, self.action_scale, self.base_bound)
