@@ -29,6 +29,8 @@ scratch:
   u_limit: 10000.0               # rad/s^3 (~16 V); a = +-1 -> u = +-u_limit
 residual:
   scale: 8000.0                  # rad/s^3 (~13 V) of residual authority at a = +-1
+  clip_base: true                # u = clip(u_base, +-u_max) + scale a: a saturated base stays correctable
+                                 # (results/rl/residual_ablation/summary.md: no seed spun, lowest IAE)
   include_base_action_in_obs: false  # true destabilised SAC/TD3 in pilots (docs/RL_RESULTS.md)
   zero_init: true                # final actor layer = 0: starts exactly at the analytic controller
   log_std_init: -1.6             # std 0.2 -> ~1600 rad/s^3 (PPO needs more than SAC/TD3 to move)

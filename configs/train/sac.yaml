@@ -24,6 +24,8 @@ scratch:
   u_limit: 10000.0               # rad/s^3
 residual:
   scale: 8000.0                  # rad/s^3 (~13 V); tracking sin t needs ~5800 (9.4 V) of feedforward
+  clip_base: true                # u = clip(u_base, +-u_max) + scale a: a saturated base stays correctable
+                                 # (results/rl/residual_ablation/summary.md: no seed spun, lowest IAE)
   include_base_action_in_obs: false  # true destabilised SAC/TD3 in pilots (docs/RL_RESULTS.md)
   zero_init: true
   log_std_init: -3.0             # log-std head: weight 0, bias -3 -> std 0.05 (~400 rad/s^3)
