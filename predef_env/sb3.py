@@ -42,7 +42,8 @@ class SB3VecEnvAdapter(VecEnv):
             a :class:`QuantizedElectromechVectorEnv` in ``NEXT_STEP`` mode is switched to
             ``SAME_STEP`` (the adapter owns it).
         info_keys: info keys copied into each ``infos[i]`` (None: all of them; ``()`` is the
-            fastest at large N).
+            fastest: an unwrapped :class:`QuantizedElectromechVectorEnv` then builds no step
+            infos, its ``step_infos`` False).
     """
 
     def __init__(self, vector_env: gym.vector.VectorEnv, info_keys: Sequence[str] | None = None):
@@ -56,10 +57,24 @@ class SB3VecEnvAdapter(VecEnv):
             raise ValueError("SB3VecEnvAdapter needs autoreset_mode SAME_STEP or DISABLED, "
                              f"got {mode}")
         self._mode = mode
-        self.info_keys = None if info_keys is None else tuple(info_keys)
+        # A wrapper around the vector env may read its infos: only a bare one skips them.
+        bare = vector_env is base and isinstance(base, QuantizedElectromechVectorEnv)
+        self._bare = base if bare else None
+        self.info_keys = info_keys
         self._actions: np.ndarray | None = None
         super().__init__(vector_env.num_envs, vector_env.single_observation_space,
                          vector_env.single_action_space)
+
+    @property
+    def info_keys(self) -> tuple[str, ...] | None:
+        """Info keys copied into each ``infos[i]`` (None: all of them)."""
+        return self._info_keys
+
+    @info_keys.setter
+    def info_keys(self, keys: Sequence[str] | None) -> None:
+        self._info_keys = None if keys is None else tuple(keys)
+        if self._bare is not None:
+            self._bare.step_infos = self._info_keys != ()
 
     def _info_list(self, info: dict[str, Any], source: dict[str, Any] | None = None,
                    rows: np.ndarray | None = None) -> list[dict[str, Any]]:

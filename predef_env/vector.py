@@ -34,6 +34,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from collections.abc import Mapping, Sequence
+from operator import itemgetter
 from typing import Any
 
 import gymnasium as gym
@@ -50,9 +51,12 @@ from predef_env.step_terms import end_penalty, observation_entries, step_info, t
 from predef_env.vector_info import INFO_DTYPES as _INFO_DTYPES
 from predef_env.vector_info import (
     as_autoreset_mode,
+    final_entries,
     reset_arguments,
     scatter_rows,
     stack_infos,
+    stack_values,
+    step_actions,
     with_masks,
     x0_rows_of,
 )
@@ -82,6 +86,11 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             sub-environments 0..render_envs-1 are drawn: :meth:`render` returns their frames
             (``"rgb_array"``; SB3's ``VecEnv.render`` tiles them) or shows them in a grid
             (``"human"``). Default 1: sub-environment 0.
+
+    Attribute ``step_infos`` (default True): False skips the step infos (``step``'s info is
+    ``{}``; SAME_STEP's holds ``final_obs`` and an empty ``final_info``) for callers that read
+    none; :class:`~predef_env.sb3.SB3VecEnvAdapter` with ``info_keys=()`` sets it. Rendering
+    keeps them.
 
     Observations (N, 2m+4) float32, rewards (N,) float64, actions (N, 1) (u in rad/s^3).
     """
@@ -140,7 +149,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self._rows = rows = EpisodeRows(n, env)
 
         self._x = np.zeros((n, m))
-        self._k = np.zeros(n, dtype=np.int64)
+        self._k = np.zeros(n, dtype=np.int64)  # steps since reset (the loop backend counts too)
         self._q = np.zeros(n)
         self._qstate = self.quantizer.init_batch(n)
         self._switches = np.zeros(n, dtype=np.int64)
@@ -153,10 +162,12 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         self._info_dtypes = dict(_INFO_DTYPES)
         if env.constraint_mode != "off":
             self._info_dtypes.update(_CONSTRAINT_DTYPES)
+        self._info_values = itemgetter(*self._info_dtypes)  # a single env's info, in key order
         self._queue = np.zeros((n, env.dead_time_steps)) if env.dead_time_steps else None
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._obs = np.zeros((n, len(self.obs_index)), dtype=np.float32)
         self._needs_reset = True
+        self.step_infos = True
         check_choice("backend", backend, ("auto", "arrays", "loop"))
         if backend == "auto":
             backend = "loop" if n <= LOOP_MAX_ENVS else "arrays"
@@ -186,11 +197,7 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
     @property
     def t(self) -> np.ndarray:
         """Time of each sub-environment's state (N,), s."""
-        return self._steps() * self.dt
-
-    def _steps(self) -> np.ndarray:
-        """Steps since each sub-environment's reset (N,)."""
-        return self._k  # both backends count (the loop backend for its single envs)
+        return self._k * self.dt
 
     @property
     def sub_np_random(self) -> list[np.random.Generator | None]:
@@ -269,61 +276,41 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         if self._needs_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
         n, mode = self.num_envs, self._autoreset_mode
-        u = np.asarray(actions, dtype=np.float64)
-        if u.size != n:
-            raise ValueError(f"actions must have shape ({n}, 1), got {np.shape(actions)}")
-        u = u.reshape(n)
         pending = self._autoreset
-        any_pending = bool(pending.any())
-        if any_pending and mode is AutoresetMode.DISABLED:
-            raise RuntimeError("autoreset_mode is DISABLED: reset the ended sub-environments "
-                               f"{np.flatnonzero(pending).tolist()} with reset(options="
-                               "{'reset_mask': ...}) before stepping them")
-        if any_pending:  # NEXT_STEP: these rows are reset below; their actions are ignored
-            u = np.where(pending, 0.0, u)
-        if not np.isfinite(u).all():
-            bad = np.flatnonzero(~np.isfinite(u)).tolist()
-            raise ValueError(f"action must be finite, got non-finite actions in sub-env(s) {bad}")
-
-        if self._envs is None:
-            obs, reward, terminated, truncated, info = self._step_arrays(u, pending, any_pending)
-        else:
-            obs, reward, terminated, truncated, info = self._step_loop(u, pending)
+        u, any_pending = step_actions(actions, n, pending, mode)
+        infos = self.step_infos or self._frames is not None
+        step_rows = self._step_arrays if self._envs is None else self._step_loop
+        obs, reward, terminated, truncated, info = step_rows(u, pending, any_pending, infos)
         if self.max_episode_steps is not None:
-            truncated |= self._steps() >= self.max_episode_steps
+            truncated |= self._k >= self.max_episode_steps
 
         if any_pending:  # NEXT_STEP
             idx = np.flatnonzero(pending)
             obs[idx], rinfo = self._reset_rows(idx, None, None)
-            for key, value in rinfo.items():
-                info[key][idx] = value
+            for key in (rinfo if infos else ()):
+                info[key][idx] = rinfo[key]
             reward[idx] = 0.0
             terminated[idx] = False
             truncated[idx] = False
         done = terminated | truncated
         self._autoreset = done
-        info = with_masks(info, np.ones(n, dtype=np.bool_))
         if mode is AutoresetMode.SAME_STEP and done.any():
             idx = np.flatnonzero(done)
-            final_obs = np.full(n, None, dtype=object)
-            for i in idx.tolist():
-                final_obs[i] = obs[i].copy()
-            final_info = {key: np.where(done, info[key], np.zeros((), info[key].dtype))
-                          for key in self._info_dtypes}
+            finals = final_entries(obs, info, done, self._info_dtypes if infos else ())
             obs[idx], rinfo = self._reset_rows(idx, None, None)
-            for key, value in rinfo.items():
-                info[key][idx] = value
-            info["final_obs"], info["_final_obs"] = final_obs, done.copy()
-            info["final_info"] = with_masks(final_info, done.copy())
-            info["_final_info"] = done.copy()
+            for key in (rinfo if infos else ()):
+                info[key][idx] = rinfo[key]
+            info.update(finals)
             self._autoreset = np.zeros(n, dtype=np.bool_)
         self._obs = obs
         if self._frames is not None:
             self._record(info, np.arange(len(self._frames.traces)))
         return obs.copy(), reward, terminated, truncated, info
 
-    def _step_arrays(self, u: np.ndarray, pending: np.ndarray, any_pending: bool) -> tuple:
-        """Step all rows with the batched kernels (rows in ``pending`` give placeholders)."""
+    def _step_arrays(self, u: np.ndarray, pending: np.ndarray, any_pending: bool,
+                     infos: bool) -> tuple:
+        """Step all rows with the batched kernels (rows in ``pending`` give placeholders);
+        the info comes with its masks (``infos`` False: none)."""
         with np.errstate(all="ignore"):  # ended (possibly non-finite) rows being replaced
             a_max = self._a_max
             clipped = np.abs(u) > a_max
@@ -372,25 +359,34 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
             skip = pending if any_pending else None
             qo = q if self._row_qf is None else q * self._row_qf
             obs = self._observation(x, yr, t, qo, None, terminated, skip)
+        if not infos:
+            return obs, reward, terminated, truncated, {}
         # Fresh arrays: later resets write into the env's own q, x and switch counts in place.
         info = step_info(t, u, q.copy(), e_info, yr[0].copy(), self._switches.copy(), diverged,
                          clipped)
         if self._constraint_mode != "off":
             info.update(degrees)
-        return obs, reward, terminated, truncated, info
+        return obs, reward, terminated, truncated, with_masks(info, np.ones(len(u), np.bool_))
 
-    def _step_loop(self, u: np.ndarray, pending: np.ndarray) -> tuple:
-        """Step each single env in turn (rows in ``pending`` give placeholders)."""
+    def _step_loop(self, u: np.ndarray, pending: np.ndarray, any_pending: bool,
+                   infos: bool) -> tuple:
+        """Step each single env in turn (rows in ``pending`` give placeholders); the info
+        comes with its masks (``infos`` False: none)."""
         n = self.num_envs
         obs = np.zeros((n, len(self.obs_index)), dtype=np.float32)
         reward = np.zeros(n)
         terminated, truncated = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-        infos: list[dict[str, Any] | None] = [None] * n
-        for i, env in enumerate(self._envs):
-            if not pending[i]:
-                obs[i], reward[i], terminated[i], truncated[i], infos[i] = env.step(u[i:i + 1])
+        values: list[tuple | None] = []  # each row's info values, in the info keys' order
+        for i, (env, ui, skip) in enumerate(zip(self._envs, u.reshape(-1, 1), pending.tolist())):
+            if skip:
+                values.append(None)
+                continue
+            obs[i], reward[i], terminated[i], truncated[i], info = env.step(ui)
+            if infos:
+                values.append(self._info_values(info))
         self._k += 1  # pending rows are reset (k = 0) after this step
-        return obs, reward, terminated, truncated, stack_infos(infos, self._info_dtypes)
+        return (obs, reward, terminated, truncated,
+                stack_values(values, self._info_dtypes) if infos else {})
 
     def _observation(self, x: np.ndarray, yr: np.ndarray, t: np.ndarray, q: np.ndarray,
                      idx: np.ndarray | None, diverged: np.ndarray | None,

@@ -9,7 +9,8 @@ quantizer_switches int64, diverged and action_clipped bool) plus, with a constra
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,8 +19,8 @@ from gymnasium.vector import AutoresetMode
 from predef_env.config import ConfigError
 from predef_env.constraints import INFO_DTYPES as CONSTRAINT_INFO_DTYPES
 
-__all__ = ["INFO_DTYPES", "as_autoreset_mode", "reset_arguments", "x0_rows_of", "with_masks",
-           "stack_infos", "scatter_rows"]
+__all__ = ["INFO_DTYPES", "as_autoreset_mode", "reset_arguments", "x0_rows_of", "step_actions",
+           "with_masks", "stack_infos", "stack_values", "scatter_rows", "final_entries"]
 
 INFO_DTYPES = {"t": np.float64, "u": np.float64, "q": np.float64, "e": np.float64,
                "yr": np.float64, "quantizer_switches": np.int64, "diverged": np.bool_,
@@ -87,12 +88,42 @@ def x0_rows_of(x0: Any, idx: np.ndarray, shape: tuple[int, int],
     return [check(arr[i], f"options['x0'][{i}]") for i in idx.tolist()]
 
 
+FEW_ROWS = 16  # up to this many rows, Python's checks of a list beat a numpy call's fixed cost
+
+
+def step_actions(actions: Any, n: int, pending: np.ndarray, mode: AutoresetMode
+                 ) -> tuple[np.ndarray, bool]:
+    """``step``'s actions as (n,) float64 u, and whether rows in ``pending`` (ended in the
+    last step) are reset in this one (their actions are then ignored, set to 0).
+
+    Raises ValueError for a wrong shape or a non-finite action, RuntimeError for ended rows
+    in ``DISABLED`` mode (reset them with ``reset_mask`` first).
+    """
+    u = np.asarray(actions, dtype=np.float64)
+    if u.size != n:
+        raise ValueError(f"actions must have shape ({n}, 1), got {np.shape(actions)}")
+    u = u.reshape(n)
+    few = n <= FEW_ROWS
+    any_pending = True in pending.tolist() if few else bool(pending.any())
+    if any_pending and mode is AutoresetMode.DISABLED:
+        raise RuntimeError("autoreset_mode is DISABLED: reset the ended sub-environments "
+                           f"{np.flatnonzero(pending).tolist()} with reset(options="
+                           "{'reset_mask': ...}) before stepping them")
+    if any_pending:  # NEXT_STEP: these rows are reset in the step; their actions are ignored
+        u = np.where(pending, 0.0, u)
+    if not (all(map(math.isfinite, u.tolist())) if few else np.isfinite(u).all()):
+        bad = np.flatnonzero(~np.isfinite(u)).tolist()
+        raise ValueError(f"action must be finite, got non-finite actions in sub-env(s) {bad}")
+    return u, any_pending
+
+
 def with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """Add the ``_key`` masks of Gymnasium's vector info convention (one copy per key)."""
     out: dict[str, Any] = {}
-    for key, value in info.items():
+    # One (keys, n) block: its rows are the masks (one allocation, not one per key).
+    for (key, value), rows in zip(info.items(), np.repeat(mask[None], len(info), axis=0)):
         out[key] = value
-        out[f"_{key}"] = mask.copy()
+        out["_" + key] = rows
     return out
 
 
@@ -101,6 +132,24 @@ def stack_infos(infos: Sequence[dict[str, Any] | None],
     """Single-env infos as (n,) arrays of the vector dtypes (None: a zero placeholder row)."""
     return {key: np.array([0 if inf is None else inf[key] for inf in infos], dtype=dtype)
             for key, dtype in dtypes.items()}
+
+
+def stack_values(values: Sequence[tuple | None], dtypes: Mapping[str, Any]) -> dict[str, Any]:
+    """The vector info, with all-True ``_key`` masks, of n rows of single-env info values
+    (tuples in dtypes' key order; None: a zero placeholder row): :func:`stack_infos` and
+    :func:`with_masks` in one pass, without a key look-up per row.
+
+    One float64 table holds all values: floats pass exactly, and so do flags and integer
+    counts (below 2**53); its rows are the float arrays, cast for the others.
+    """
+    zero = (0.0,) * len(dtypes)
+    table = np.array([zero if v is None else v for v in values], dtype=np.float64).T.copy()
+    masks = np.ones(table.shape, dtype=np.bool_)
+    out: dict[str, Any] = {}
+    for (key, dtype), row, mask in zip(dtypes.items(), table, masks):
+        out[key] = row if dtype is np.float64 else row.astype(dtype)
+        out["_" + key] = mask
+    return out
 
 
 def scatter_rows(info: dict[str, np.ndarray], idx: np.ndarray, n: int) -> dict[str, np.ndarray]:
@@ -112,3 +161,16 @@ def scatter_rows(info: dict[str, np.ndarray], idx: np.ndarray, n: int) -> dict[s
         full[idx] = value
         out[key] = full
     return out
+
+
+def final_entries(obs: np.ndarray, info: Mapping[str, np.ndarray], done: np.ndarray,
+                  keys: Iterable[str]) -> dict[str, Any]:
+    """``SAME_STEP``'s entries for the rows in ``done`` before they are reset: ``final_obs``
+    (an object array: their observations, None elsewhere) and ``final_info`` (their values
+    of ``keys`` in ``info``, zero elsewhere), with masks."""
+    final_obs = np.full(len(done), None, dtype=object)
+    for i in np.flatnonzero(done).tolist():
+        final_obs[i] = obs[i].copy()
+    final_info = {key: np.where(done, info[key], np.zeros((), info[key].dtype)) for key in keys}
+    return {"final_obs": final_obs, "_final_obs": done.copy(),
+            "final_info": with_masks(final_info, done), "_final_info": done.copy()}

@@ -315,6 +315,53 @@ def test_sb3_adapter_matches_dummy_vec_env(source):
                 np.testing.assert_allclose(ours.reset_infos[i][key], value, **TOL, err_msg=key)
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("name, backend", [("default", "loop"), ("default", "arrays"),
+                                           ("features", "arrays")])
+def test_step_infos_off_gives_the_same_steps(name, backend, mode):
+    """step_infos False: the same obs, rewards, flags and final_obs, and no info keys."""
+    kw = {**BASE, **CONFIGS[name]}
+    n = len(SEEDS)
+    full = QuantizedElectromechVectorEnv(n, autoreset_mode=mode, backend=backend, **kw)
+    bare = QuantizedElectromechVectorEnv(n, autoreset_mode=mode, backend=backend, **kw)
+    bare.step_infos = False
+    full.reset(seed=SEEDS)
+    bare.reset(seed=SEEDS)
+    rng = np.random.default_rng(5)
+    ended = 0
+    for _ in range(75):
+        a = _actions(rng, n)
+        *out_f, info_f = full.step(a)
+        *out_b, info_b = bare.step(a)
+        for x, y in zip(out_f, out_b):
+            np.testing.assert_array_equal(x, y)
+        assert set(info_b) == ({"final_obs", "_final_obs", "final_info", "_final_info"}
+                               if "final_obs" in info_f else set())
+        if "final_obs" in info_f:
+            for x, y in zip(info_f["final_obs"], info_b["final_obs"]):
+                assert (x is None and y is None) or np.array_equal(x, y)
+            assert info_b["final_info"] == {}
+        ended += int(np.sum(out_f[2] | out_f[3]))
+    assert ended >= n
+
+
+def test_sb3_adapter_without_info_keys_switches_step_infos_off():
+    from predef_env import SB3VecEnvAdapter
+
+    venv = QuantizedElectromechVectorEnv(3, **BASE)
+    adapter = SB3VecEnvAdapter(venv, info_keys=())
+    assert venv.step_infos is False
+    adapter.info_keys = ("e",)  # the infos are needed again
+    assert venv.step_infos is True
+    adapter.seed(0)
+    adapter.reset()
+    _, _, _, infos = adapter.step(np.zeros((3, 1), np.float32))
+    assert set(infos[0]) == {"e", "TimeLimit.truncated"}
+    wrapped = gym.wrappers.vector.RecordEpisodeStatistics(QuantizedElectromechVectorEnv(3, **BASE))
+    SB3VecEnvAdapter(wrapped, info_keys=())  # a wrapper may read the infos: they stay on
+    assert wrapped.unwrapped.step_infos is True
+
+
 def test_sb3_adapter_ppo_smoke_with_vecnormalize():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
