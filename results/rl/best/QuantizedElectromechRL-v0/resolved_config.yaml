@@ -10,17 +10,17 @@ obs_exclude:
 - t_over_T
 normalize:
   norm_obs: true
-  norm_reward: true
+  norm_reward: false
   clip_obs: 10.0
   clip_reward: 10.0
 eval:
-  freq: 20000
+  freq: 40000
   n_episodes: 5
   plateau_fraction: 0.2
 checkpoint_freq: 100000
 torch_threads: 1
 scratch:
-  u_limit: 10000.0
+  u_limit: null
 residual:
   scale: 8000.0
   include_base_action_in_obs: false
@@ -30,7 +30,7 @@ residual:
   hyperparams: {}
 config_path: configs/train/ppo.yaml
 residual_agent: false
-seed: 3
+seed: 0
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
@@ -91,7 +91,7 @@ env_resolved:
     effort_scale: 14953.296631697473
     band: 0.05
     band_bonus: 0.1
-    divergence_penalty: 110.0
+    divergence_penalty: remaining
   normalize_obs: false
   obs_scale_x:
   - 3.141592653589793
@@ -108,7 +108,7 @@ env_resolved:
     speed_limit: 26.666666666666664
     soft_margin: 0.1
     penalty: 0.1
-    termination_penalty: 110.0
+    termination_penalty: remaining
   dead_time_steps: 0
   render_mode: null
   plant_resolved:
