@@ -13,6 +13,7 @@ import os
 import socket
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from agents.learning._storage import import_optuna
@@ -53,12 +54,14 @@ def reap_stale(study: Any, retry: Any, heartbeat: int) -> list[int]:
     return reaped
 
 
-def claim(study: Any):
-    """A WAITING point moved to RUNNING by this worker (None when the queue is empty)."""
+def claim(study: Any, rank: Callable[[Any], Any] | None = None):
+    """A WAITING point moved to RUNNING by this worker (None when the queue is empty): the
+    first by ``rank(frozen_trial)`` (default: trial number, i.e. queue order)."""
     optuna = import_optuna()
     from optuna.trial import TrialState
 
-    for t in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+    waiting = study.get_trials(deepcopy=False, states=(TrialState.WAITING,))
+    for t in sorted(waiting, key=rank) if rank is not None else waiting:
         try:
             if study._storage.set_trial_state_values(t._trial_id, state=TrialState.RUNNING):
                 return optuna.Trial(study, t._trial_id)

@@ -272,6 +272,17 @@ def _open(grid: Grid, storage: str | None, create: bool):
     return study, store, retry
 
 
+def queue_rank(grid: Grid):
+    """Sort key of WAITING trials: the point's place in the grid, then the trial number, so a
+    point re-queued after a failure (a new trial, numbered last) runs in its grid place."""
+    position = {p.key: i for i, p in enumerate(grid.points)}
+
+    def rank(t: Any) -> tuple[int, int]:
+        return position.get(t.params.get(POINT_PARAM), len(position)), t.number
+
+    return rank
+
+
 # --- running -------------------------------------------------------------------------------------
 def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,
           max_points: int | None = None, wait: bool = False) -> dict[str, Any]:
@@ -291,10 +302,11 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
     grid = load_grid(grid_path, out)
     study, _, retry = _open(grid, storage, create=True)
     points = {p.key: p for p in grid.points}
+    grid_order = queue_rank(grid)
     done = 0
     while max_points is None or done < max_points:
         reap_stale(study, retry, grid.heartbeat)
-        trial = claim(study)
+        trial = claim(study, grid_order)
         if trial is None:
             running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
             if wait and running:

@@ -166,3 +166,20 @@ def test_latest_checkpoint_skips_one_a_killed_writer_left_incomplete(tmp_path):
     found = latest_checkpoint(tmp_path)
     assert found.steps == 100 and found.vecnormalize.name == "rl_model_vecnormalize_100_steps.pkl"
     assert latest_checkpoint(tmp_path / "none") is None
+
+
+def test_a_requeued_point_runs_in_its_grid_place(tmp_path):
+    from optuna.trial import TrialState
+
+    from agents.learning._queue import claim
+    from agents.learning.sweep import _open, queue_rank
+
+    grid = load_grid(_grid(tmp_path, seeds=(0, 1, 2)))
+    study, _, retry = _open(grid, None, create=True)
+    first = claim(study, queue_rank(grid))
+    frozen = study._storage.get_trial(first._trial_id)
+    assert frozen.params["point"] == grid.points[0].key
+    study.tell(first, state=TrialState.FAIL)
+    retry(study, study._storage.get_trial(first._trial_id))  # re-queued: a new, last trial
+    assert claim(study, queue_rank(grid)).params["point"] == grid.points[0].key
+    assert claim(study).params["point"] == grid.points[1].key  # trial-number order
