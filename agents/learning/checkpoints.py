@@ -28,6 +28,7 @@ __all__ = ["Checkpoint", "latest_checkpoint", "prune_checkpoints", "PrunedCheckp
 
 PREFIX = "rl_model"  # CheckpointCallback's default name_prefix
 _MODEL_RE = re.compile(rf"^{PREFIX}_(\d+)_steps\.zip$")
+_COMPANIONS = ("vecnormalize", "replay_buffer")  # files saved beside a model, per step count
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +52,12 @@ def _complete_zip(path: Path) -> bool:
         return False
 
 
+def _saved_models(folder: Path) -> list[tuple[int, Path]]:
+    """(steps, model zip) of every checkpoint in ``folder``, newest first."""
+    return sorted(((int(m.group(1)), f) for f in folder.glob(f"{PREFIX}_*_steps.zip")
+                   if (m := _MODEL_RE.match(f.name))), reverse=True)
+
+
 def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
     """The newest complete checkpoint in ``run_dir/checkpoints`` (None if there is none).
 
@@ -62,9 +69,8 @@ def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
     folder = Path(run_dir) / "checkpoints"
     if not folder.is_dir():
         return None
-    found = sorted(((int(m.group(1)), f) for f in folder.glob(f"{PREFIX}_*_steps.zip")
-                    if (m := _MODEL_RE.match(f.name))), reverse=True)
-    kinds = [k for k in ("vecnormalize", "replay_buffer") if any(folder.glob(f"{PREFIX}_{k}_*_steps.pkl"))]
+    found = _saved_models(folder)
+    kinds = [k for k in _COMPANIONS if any(folder.glob(f"{PREFIX}_{k}_*_steps.pkl"))]
     for steps, model in found:
         extra = {k: folder / f"{PREFIX}_{k}_{steps}_steps.pkl" for k in kinds}
         if all(f.is_file() and f.stat().st_size > 0 for f in extra.values()) and _complete_zip(model):
@@ -79,14 +85,12 @@ def prune_checkpoints(run_dir: str | Path, keep: int) -> list[int]:
     folder = Path(run_dir) / "checkpoints"
     if keep <= 0 or not folder.is_dir():
         return []
-    steps = sorted({int(m.group(1)) for f in folder.glob(f"{PREFIX}_*_steps.zip")
-                    if (m := _MODEL_RE.match(f.name))}, reverse=True)
-    removed = steps[keep:]
-    for n in removed:
-        for f in (folder / f"{PREFIX}_{n}_steps.zip",
-                  *(folder / f"{PREFIX}_{k}_{n}_steps.pkl" for k in ("vecnormalize", "replay_buffer"))):
-            f.unlink(missing_ok=True)
-    return removed
+    removed = _saved_models(folder)[keep:]
+    for n, model in removed:
+        model.unlink(missing_ok=True)
+        for k in _COMPANIONS:
+            (folder / f"{PREFIX}_{k}_{n}_steps.pkl").unlink(missing_ok=True)
+    return [n for n, _ in removed]
 
 
 class PrunedCheckpointCallback(CheckpointCallback):
