@@ -131,3 +131,31 @@ def test_check_hyperparams_is_the_model_check_for_both_agents():
         check_hyperparams("ppo", cfg, {"hyperparams.gamma": 1.5})  # a range, not only a name
     with pytest.raises(ConfigError, match=r"unknown hyperparameter\(s\) \['not_an_arg'\]"):
         check_hyperparams("ppo", cfg, {"residual.hyperparams.not_an_arg": 1})
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize("residual", [False, True])
+def test_search_spaces_tune_the_action_scale_and_load_as_train_configs(algo, residual):
+    """Every walk through a space is a config that loads: the action scale is tuned (the whole
+    supply, None, is one choice from scratch), off-policy gradient steps are a multiple of
+    train_freq, and a PPO rollout of the shipped 64 envs is 1024-8192 samples."""
+    import optuna
+
+    from agents.learning.tune import SEARCH_SPACES
+
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=3))
+    for _ in range(12):
+        trial = study.ask()
+        over = SEARCH_SPACES[algo](trial, residual)
+        scale_key = "residual.scale" if residual else "scratch.u_limit"
+        assert scale_key in over
+        cfg = load_train_config(algo, None, over)
+        check = cfg["residual" if residual else "scratch"]
+        assert check[scale_key.split(".")[1]] == over[scale_key]
+        if algo == "ppo":
+            hp = cfg["hyperparams"]
+            assert 1024 <= cfg["n_envs"] * hp["n_steps"] <= 8192  # samples per rollout
+        else:
+            hp = {**cfg["hyperparams"], **cfg["residual" if residual else "scratch"]["hyperparams"]}
+            assert hp["gradient_steps"] % hp["train_freq"] == 0
+        study.tell(trial, 0.0)

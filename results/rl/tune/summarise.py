@@ -1,0 +1,89 @@
+"""Summarise the issue-12 tune studies (results/rl/tune/run12.sh) into results/rl/tune/summary.md.
+
+    python results/rl/tune/summarise.py
+
+For each study: trials complete / pruned / failed, the best value (the mean return of the last
+evaluation, 5 episodes) and the trial that reached it, the best-so-far after each quarter of the
+trials (has it stopped moving?), and the shipped config's value at the same env step and seed:
+the grid's seed-0 point (results/rl/verdict2/RL-v0/<agent>_s0/evaluations.npz) was trained with
+the same seed, settings and evaluation episodes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import optuna
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[2]
+GRID = ROOT / "results" / "rl" / "verdict2" / "RL-v0"
+STUDIES = ["ppo", "ppo_res_tuned", "sac", "td3", "sac_res_tuned", "td3_res_tuned"]
+BUDGET = {"ppo": 320_000, "ppo_res_tuned": 320_000}  # others 60k
+
+
+def load(name: str):
+    path = HERE / f"{name}_RL-v0" / "study.log"
+    if not path.is_file():
+        return None
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    storage = JournalStorage(JournalFileBackend(str(path)))
+    return optuna.load_study(study_name=f"{name}_rl_v0_i12", storage=storage)
+
+
+def shipped_value(name: str, budget: int) -> float | None:
+    path = GRID / f"{name}_s0" / "evaluations.npz"
+    if not path.is_file():
+        return None
+    data = np.load(path)
+    hit = np.flatnonzero(data["timesteps"] == budget)
+    return float(data["results"][hit[0]].mean()) if hit.size else None
+
+
+def main() -> None:
+    lines = ["# Issue 12 item 1: the tune studies on QuantizedElectromechRL-v0", "",
+             "Made by `python results/rl/tune/summarise.py` from the studies that "
+             "`bash results/rl/tune/run12.sh` ran (value: mean return of the last evaluation, "
+             "5 episodes, seed 0; the oracle's reference return is 191.9, the 0 V one -2027.3).", "",
+             "| study | env steps | trials (complete / pruned / failed) | best value (trial) | "
+             "best after 1/4, 1/2, 3/4, all trials | shipped config, same seed and step | "
+             "tuned config |", "|---|---:|---|---|---|---:|---|"]
+    params = []
+    for name in STUDIES:
+        study = load(name)
+        if study is None:
+            continue
+        budget = BUDGET.get(name, 60_000)
+        trials = sorted(study.trials, key=lambda t: t.number)
+        states = [t.state for t in trials]
+        n = len(trials)
+        running, best, curve = -np.inf, None, []
+        for t in trials:
+            if t.state == optuna.trial.TrialState.COMPLETE and t.value > running:
+                running, best = t.value, t
+            curve.append(running)
+        marks = [curve[max(int(np.ceil(n * q)) - 1, 0)] for q in (0.25, 0.5, 0.75, 1.0)] if n else []
+        shipped = shipped_value(name, budget)
+        count = lambda s: sum(x == s for x in states)  # noqa: E731
+        T = optuna.trial.TrialState
+        config = next((p for p in (ROOT / "configs" / "train" / "tuned").glob("*.yaml")
+                       if f"study {name}_rl_v0_i12," in p.read_text()), None)
+        lines.append(
+            f"| {name} | {budget} | {n} ({count(T.COMPLETE)} / {count(T.PRUNED)} / {count(T.FAIL)}) | "
+            + (f"{best.value:.1f} ({best.number})" if best else "-") + " | "
+            + ", ".join(f"{m:.1f}" for m in marks) + " | "
+            + (f"{shipped:.1f}" if shipped is not None else "-") + " | "
+            + (f"`{config.relative_to(ROOT)}`" if config else "-") + " |")
+        if best is not None:
+            params.append(f"* {name} (trial {best.number}): `{json.dumps(best.params)}`")
+    lines += ["", "Best trials' parameters:", "", *params, ""]
+    (HERE / "summary.md").write_text("\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
