@@ -19,7 +19,7 @@ import numpy as np
 
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
-from agents.learning.residual import rescale_map, residual_input, u_per_action
+from agents.learning.residual import rescale_map, residual_input, residual_units, u_per_action
 from agents.paths import CONFIG_DIR
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
 from predef_env.config import ConfigError, load_yaml
@@ -64,10 +64,9 @@ class LearnedPolicy:
             env_resolved = resolved["env_resolved"]
             self.u_max = float(env_resolved["u_max_resolved"])  # rad/s^3
             self.u_per_action = u_per_action(self.u_max, env_resolved.get("action_units", "u"))
-            self.action_scale = self.scale / self.u_per_action
             # runs from before residual.clip_base recorded nothing: they added u_base unclipped
-            self.base_bound = (self.u_max / self.u_per_action
-                               if bool(r.get("clip_base", False)) else None)
+            self.action_scale, self.base_bound = residual_units(
+                self.scale, self.u_max, self.u_per_action, bool(r.get("clip_base", False)))
         else:
             self.u_limit = float(resolved["u_limit_resolved"])
             self._to_u = rescale_map(self.u_limit)

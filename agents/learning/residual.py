@@ -39,8 +39,8 @@ from gymnasium import spaces
 from gymnasium.wrappers import RescaleAction
 from gymnasium.wrappers.utils import rescale_box
 
-__all__ = ["ResidualActionWrapper", "residual_input", "LimitActionSpace", "make_rescaled_env",
-           "rescale_action", "rescale_map", "scratch_action_limit", "u_per_action"]
+__all__ = ["ResidualActionWrapper", "residual_input", "residual_units", "LimitActionSpace",
+           "make_rescaled_env", "rescale_action", "rescale_map", "scratch_action_limit", "u_per_action"]
 
 
 def u_per_action(u_max: float, action_units: str) -> float:
@@ -55,6 +55,16 @@ def u_per_action(u_max: float, action_units: str) -> float:
         action is u itself). Authorities given in rad/s^3 are divided by it.
     """
     return float(u_max) if action_units == "supply_fraction" else 1.0
+
+
+def residual_units(scale: float, u_max: float, per_action: float,
+                   clip_base: bool) -> tuple[float, float | None]:
+    """``(action_scale, base_bound)`` of :func:`residual_input` in env action units.
+
+    ``scale`` and ``u_max`` are rad/s^3, ``per_action`` is :func:`u_per_action`; ``base_bound``
+    is the env's bound ``u_max / per_action`` where ``clip_base`` is set, else None (no clip).
+    """
+    return scale / per_action, (u_max / per_action if clip_base else None)
 
 
 def residual_input(u_base: np.ndarray, a: np.ndarray, action_scale: float,
@@ -117,12 +127,13 @@ class ResidualActionWrapper(gym.Wrapper):
         self.base_policy = base_policy
         self.scale = float(scale)
         self.u_per_action = _env_u_per_action(env)
-        self.action_scale = self.scale / self.u_per_action  # env action units per unit a
         self.include_base_action_in_obs = bool(include_base_action_in_obs)
         inner = env.action_space
         self.u_max = float(base.u_max)  # rad/s^3
         self.clip_base = bool(clip_base)
-        self.base_bound = self.u_max / self.u_per_action if self.clip_base else None
+        # env action units per unit a, and the base's clip bound (None: unclipped)
+        self.action_scale, self.base_bound = residual_units(self.scale, self.u_max, self.u_per_action,
+                                                            self.clip_base)
         if base_obs_scale is None:
             reward = getattr(getattr(base, "config", None), "reward", None)
             base_obs_scale = getattr(reward, "effort_scale", 1e3)

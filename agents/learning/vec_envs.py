@@ -36,7 +36,13 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, 
 
 from agents.learning.config import train_run_config
 from agents.learning.envs import base_controller, eval_env_settings, feature_names
-from agents.learning.residual import rescale_map, residual_input, scratch_action_limit, u_per_action
+from agents.learning.residual import (
+    rescale_map,
+    residual_input,
+    residual_units,
+    scratch_action_limit,
+    u_per_action,
+)
 from agents.run_config import env_settings, make_env
 from predef_env import QuantizedElectromechVectorEnv
 from predef_env.sb3 import SB3VecEnvAdapter
@@ -130,8 +136,8 @@ class VecResidualAction(VecEnvWrapper):
         self.base_policy = base_policy
         self.scale = float(scale)
         self.u_max, self.u_per_action = _u_max_and_per_action(venv)  # rad/s^3, per unit action
-        self.action_scale = self.scale / self.u_per_action
-        self.base_bound = self.u_max / self.u_per_action if clip_base else None
+        self.action_scale, self.base_bound = residual_units(self.scale, self.u_max, self.u_per_action,
+                                                            clip_base)
         self.include_base_action_in_obs = bool(include_base_action_in_obs)
         self.base_obs_scale = float(base_obs_scale)
         obs_space = venv.observation_space

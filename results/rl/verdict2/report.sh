@@ -1,0 +1,8 @@
+#!/bin/bash
+# The verdict tables in docs/LEADERBOARD.md and docs/RL_RESULTS.md, and results/rl/best/, from the
+# committed results (evaluates, once, every run dir that lacks evaluation/ or montecarlo/):
+#   bash results/rl/verdict2/report.sh
+. .venv/bin/activate
+export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+predef report --results results/rl/verdict --results results/rl/verdict2 --results results/rl/short \
+    --out docs --best results/rl/best --quiet
