@@ -68,12 +68,12 @@ def main() -> None:
             curve.append(running)
         marks = [curve[max(int(np.ceil(n * q)) - 1, 0)] for q in (0.25, 0.5, 0.75, 1.0)] if n else []
         shipped = shipped_value(name, budget)
-        count = lambda s: sum(x == s for x in states)  # noqa: E731
         T = optuna.trial.TrialState
+        counts = {s: states.count(s) for s in (T.COMPLETE, T.PRUNED, T.FAIL)}
         config = next((p for p in (ROOT / "configs" / "train" / "tuned").glob("*.yaml")
                        if f"study {name}_rl_v0_i12," in p.read_text()), None)
         lines.append(
-            f"| {name} | {budget} | {n} ({count(T.COMPLETE)} / {count(T.PRUNED)} / {count(T.FAIL)}) | "
+            f"| {name} | {budget} | {n} ({counts[T.COMPLETE]} / {counts[T.PRUNED]} / {counts[T.FAIL]}) | "
             + (f"{best.value:.1f} ({best.number})" if best else "-") + " | "
             + ", ".join(f"{m:.1f}" for m in marks) + " | "
             + (f"{shipped:.1f}" if shipped is not None else "-") + " | "
