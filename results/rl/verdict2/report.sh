@@ -4,5 +4,6 @@
 #   bash results/rl/verdict2/report.sh
 . .venv/bin/activate
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
-predef report --results results/rl/verdict --results results/rl/verdict2 --results results/rl/short \
-    --out docs --best results/rl/best --quiet
+predef report --results results/rl/verdict --results results/rl/verdict2 \
+    --results results/rl/verdict_tuned --results results/rl/verdict_tuned_residual \
+    --results results/rl/precision --results results/rl/short --out docs --best results/rl/best --quiet
