@@ -186,7 +186,8 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
         t_iae = st[(v0, "tuned")]["iae"].point
         cuts = [(r.agent, 1 - st[(v0, r.agent)]["iae"].point / t_iae, st[(v0, r.agent)]["settled"].point)
                 for r in res]
-        best = max(cuts, key=lambda c: c[1])
+        # the row closest to the target: a >= 50 % cut first, then the settled fraction, then the cut
+        best = max(cuts, key=lambda c: (c[1] >= 0.5, c[2], c[1]))
         met = best[1] >= 0.5 and best[2] == 1.0
         out.append((t2, "met" if met else "not met",
                     f"{best[0]}: IQM IAE {100 * best[1]:.1f} % below tuned's {t_iae:.3g}, "

@@ -49,7 +49,8 @@ def main() -> None:
              "Made by `python results/rl/tune/summarise.py` from the studies that "
              "`bash results/rl/tune/run12.sh` ran (value: mean return of the last evaluation, "
              "5 episodes, seed 0; the oracle's reference return is 191.9, the 0 V one -2027.3).", "",
-             "| study | env steps | trials (complete / pruned / failed) | best value (trial) | "
+             "| study | env steps | trials (complete / pruned / failed / running or stopped by hand) | "
+             "best value (trial) | "
              "best after 1/4, 1/2, 3/4, all trials | shipped config, same seed and step | "
              "tuned config |", "|---|---:|---|---|---|---:|---|"]
     params = []
@@ -69,11 +70,12 @@ def main() -> None:
         marks = [curve[max(int(np.ceil(n * q)) - 1, 0)] for q in (0.25, 0.5, 0.75, 1.0)] if n else []
         shipped = shipped_value(name, budget)
         T = optuna.trial.TrialState
-        counts = {s: states.count(s) for s in (T.COMPLETE, T.PRUNED, T.FAIL)}
+        counts = {s: states.count(s) for s in (T.COMPLETE, T.PRUNED, T.FAIL, T.RUNNING)}
         config = next((p for p in (ROOT / "configs" / "train" / "tuned").glob("*.yaml")
                        if f"study {name}_rl_v0_i12," in p.read_text()), None)
         lines.append(
-            f"| {name} | {budget} | {n} ({counts[T.COMPLETE]} / {counts[T.PRUNED]} / {counts[T.FAIL]}) | "
+            f"| {name} | {budget} | {n} ("
+            + " / ".join(str(counts[s]) for s in (T.COMPLETE, T.PRUNED, T.FAIL, T.RUNNING)) + ") | "
             + (f"{best.value:.1f} ({best.number})" if best else "-") + " | "
             + ", ".join(f"{m:.1f}" for m in marks) + " | "
             + (f"{shipped:.1f}" if shipped is not None else "-") + " | "
