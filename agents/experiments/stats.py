@@ -162,9 +162,23 @@ def probability_of_improvement(x: Any, y: Any, reps: int = REPS, seed: int = 0) 
         t = rs.randint(0, n, n) if n > 1 else np.zeros(1, dtype=int)
         xi = x[rs.randint(0, x.shape[0], (x.shape[0], n)), t]
         yi = y[rs.randint(0, y.shape[0], (y.shape[0], n)), t]
-        draws[k] = metrics.probability_of_improvement(xi, yi)
+        draws[k] = _improvement(xi, yi)
     low, high = np.percentile(draws, [2.5, 97.5])
     return Estimate(metrics.probability_of_improvement(x, y), low, high)
+
+
+def _improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """rliable's ``probability_of_improvement`` without a scipy call per stratum.
+
+    Its per-stratum Mann-Whitney U / (n m) is #(x > y) + #(x == y) / 2 over all run pairs,
+    divided by n m (a multiple of 1/(2 n m), so exact; rliable's 0.5 for equal columns is the
+    same number), then averaged over strata in the same order: equal to rliable's result bit
+    for bit (tests/experiments/test_stats.py), 100x faster in the bootstrap loop.
+    """
+    gt = (x[:, None, :] > y[None, :, :]).sum(axis=(0, 1))
+    eq = (x[:, None, :] == y[None, :, :]).sum(axis=(0, 1))
+    per_stratum = (gt + 0.5 * eq) / (x.shape[0] * y.shape[0])
+    return float(np.mean(per_stratum))
 
 
 def performance_profiles(scores: Mapping[str, Any], taus: Sequence[float], reps: int = REPS,

@@ -78,3 +78,22 @@ def test_bad_inputs_are_named():
         stats.interval_estimates({"a": np.array([[1.0, np.inf]])})
     with pytest.raises(ValueError, match="different numbers"):
         stats.stack_runs([[1.0, 2.0], [1.0]])
+
+
+def test_bootstrap_improvement_is_rliables_statistic_bit_for_bit():
+    """The bootstrap loop's vectorised P(X > Y) equals rliable's per-stratum Mann-Whitney
+    version exactly, with ties, equal columns and one-run rows."""
+    from rliable import metrics
+
+    from agents.experiments.stats import _improvement
+
+    rs = np.random.RandomState(0)
+    for k in range(300):
+        rx, ry, n = rs.randint(1, 6), rs.randint(1, 6), rs.randint(1, 21)
+        if k % 2:  # ties
+            x, y = rs.randint(0, 3, (rx, n)).astype(float), rs.randint(0, 3, (ry, n)).astype(float)
+        else:
+            x, y = rs.randn(rx, n), rs.randn(ry, n)
+        if k % 5 == 0 and rx == ry:
+            y = x.copy()
+        assert _improvement(x, y) == metrics.probability_of_improvement(x, y)
