@@ -5,7 +5,23 @@ n_timesteps: 60000
 n_envs: 64
 env_overrides:
   t_final: 25.0
-eval_env_overrides: {}
+  reward:
+    tracking_weight: 1.0
+    error_clip: 1.0
+    effort_weight: 0.01
+    effort_scale: 14953.296631697473
+    band: 0.01
+    band_bonus: 0.1
+    divergence_penalty: remaining
+eval_env_overrides:
+  reward:
+    tracking_weight: 1.0
+    error_clip: 1.0
+    effort_weight: 0.01
+    effort_scale: 14953.296631697473
+    band: 0.05
+    band_bonus: 0.1
+    divergence_penalty: remaining
 obs_exclude:
 - t_over_T
 normalize:
@@ -18,11 +34,13 @@ eval:
   n_episodes: 5
   plateau_fraction: 0.2
 checkpoint_freq: 100000
+checkpoint_keep: 2
 torch_threads: 1
 scratch:
   u_limit: null
 residual:
   scale: 8000.0
+  clip_base: true
   include_base_action_in_obs: false
   zero_init: true
   log_std_init: -1.6
@@ -30,7 +48,7 @@ residual:
   hyperparams: {}
 config_path: configs/train/ppo.yaml
 residual_agent: false
-seed: 0
+seed: 2
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
@@ -89,7 +107,7 @@ env_resolved:
     error_clip: 1.0
     effort_weight: 0.01
     effort_scale: 14953.296631697473
-    band: 0.05
+    band: 0.01
     band_bonus: 0.1
     divergence_penalty: remaining
   normalize_obs: false
