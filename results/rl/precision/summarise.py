@@ -2,7 +2,7 @@
 
     python results/rl/precision/summarise.py      # -> results/rl/precision/summary.md
 
-For every RL-v0 PPO run (final and best model) of the precision grid and of the verdict grid,
+For every RL-v0 PPO run (final and best model) of the precision, precision_wide and verdict2 grids,
 from its stored ``montecarlo/`` (``predef montecarlo --n 1000 --seed 0``, as ``predef report``
 made it): the fraction settled by T_j, the median and worst max |e| after T_j over the 1000
 starts, the fraction at or under 0.01 rad, and the same inside the RL id's training box
@@ -18,7 +18,8 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 RL = HERE.parent
-FOLDERS = {"precision": RL / "precision" / "RL-v0", "verdict2": RL / "verdict2" / "RL-v0"}
+FOLDERS = {"precision": RL / "precision" / "RL-v0", "precision_wide": RL / "precision_wide" / "RL-v0",
+           "verdict2": RL / "verdict2" / "RL-v0"}
 AGENTS = ("ppo", "ppo_res")
 
 

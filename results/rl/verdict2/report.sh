@@ -6,4 +6,5 @@
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 predef report --results results/rl/verdict --results results/rl/verdict2 \
     --results results/rl/verdict_tuned --results results/rl/verdict_tuned_residual \
-    --results results/rl/precision --results results/rl/short --out docs --best results/rl/best --quiet
+    --results results/rl/precision --results results/rl/precision_wide --results results/rl/short \
+    --out docs --best results/rl/best --quiet
