@@ -63,12 +63,28 @@ def envelope(t: np.ndarray, y: np.ndarray, n_max: int = PLOT_MAX_POINTS):
     return tt, yy
 
 
-def _save(fig, file: Path, dpi: int = DPI) -> None:
-    """Lay ``fig`` out, write it to ``file`` (creating its folder) and close it."""
-    fig.tight_layout()
+def _save(fig, file: Path, dpi: int = DPI, tight_box: bool = False) -> None:
+    """Lay ``fig`` out, write it to ``file`` (creating its folder) and close it.
+
+    ``tight_box``: crop to everything drawn (a legend outside the axes included)."""
+    if not tight_box:
+        fig.tight_layout()
     file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(file, dpi=dpi)
+    fig.savefig(file, dpi=dpi, bbox_inches="tight" if tight_box else None)
     pyplot().close(fig)
+
+
+def _row_styles(n: int) -> list[dict[str, Any]]:
+    """Distinct colour and dash per line for the report's many rows (tab20, 4 dashes)."""
+    cmap = pyplot().get_cmap("tab20")
+    dashes = ["-", "--", "-.", ":"]
+    return [{"color": cmap(i % 20), "ls": dashes[(i // 20) % 4]} for i in range(n)]
+
+
+def _outside_legend(ax, n: int) -> None:
+    """Legend to the right of the axes, in columns of at most 20 entries."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6, framealpha=0.9,
+              ncol=max(1, math.ceil(n / 20)))
 
 
 def _mark_T(ax, T: float, label: str = "$T_j$", color: str = "0.3", y: float = 0.97) -> None:
@@ -337,16 +353,16 @@ def plot_performance_profiles(profiles: Mapping[str, np.ndarray], cis: Mapping[s
     """``predef report``: fraction of (run, episode) scores above tau, with 95 % bands."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
-    for name, prof in profiles.items():
-        (line,) = ax.plot(taus, prof, label=name, lw=1.5)
-        ax.fill_between(taus, cis[name][0], cis[name][1], color=line.get_color(), alpha=0.15)
+    for (name, prof), style in zip(profiles.items(), _row_styles(len(profiles))):
+        (line,) = ax.plot(taus, prof, label=name, lw=1.5, **style)
+        ax.fill_between(taus, cis[name][0], cis[name][1], color=line.get_color(), alpha=0.08)
     ax.set_xlabel("normalised score tau (0: zero voltage, 100: oracle)")
     ax.set_ylabel("fraction of episodes with score > tau")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower left", **LEGEND)
+    _outside_legend(ax, len(profiles))
     ax.set_title(title, fontsize=10)
-    _save(fig, file)
+    _save(fig, file, tight_box=True)
 
 
 def plot_learning_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
@@ -354,12 +370,12 @@ def plot_learning_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.n
     """``predef report``: IQM over runs of the evaluation score against env steps, 95 % band."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
-    for name, (t, point, band) in curves.items():
-        (line,) = ax.plot(t, point, label=name, lw=1.5)
-        ax.fill_between(t, band[0], band[1], color=line.get_color(), alpha=0.2)
+    for (name, (t, point, band)), style in zip(curves.items(), _row_styles(len(curves))):
+        (line,) = ax.plot(t, point, label=name, lw=1.5, **style)
+        ax.fill_between(t, band[0], band[1], color=line.get_color(), alpha=0.12)
     ax.set_xlabel("env steps")
     ax.set_ylabel("normalised score (EvalCallback episodes)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", **LEGEND)
+    _outside_legend(ax, len(curves))
     ax.set_title(title, fontsize=10)
-    _save(fig, file)
+    _save(fig, file, tight_box=True)
