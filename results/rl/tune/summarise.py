@@ -71,8 +71,10 @@ def main() -> None:
         shipped = shipped_value(name, budget)
         T = optuna.trial.TrialState
         counts = {s: states.count(s) for s in (T.COMPLETE, T.PRUNED, T.FAIL, T.RUNNING)}
-        config = next((p for p in (ROOT / "configs" / "train" / "tuned").glob("*.yaml")
-                       if f"study {name}_rl_v0_i12," in p.read_text()), None)
+        # the tuned config that holds the study's best trial (a resumed study may write another)
+        config = next((p for p in sorted((ROOT / "configs" / "train" / "tuned").glob("*.yaml"))
+                       if best is not None
+                       and f"study {name}_rl_v0_i12, trial {best.number} of" in p.read_text()), None)
         lines.append(
             f"| {name} | {budget} | {n} ("
             + " / ".join(str(counts[s]) for s in (T.COMPLETE, T.PRUNED, T.FAIL, T.RUNNING)) + ") | "
