@@ -173,7 +173,7 @@ def _improvement(x: np.ndarray, y: np.ndarray) -> float:
     Its per-stratum Mann-Whitney U / (n m) is #(x > y) + #(x == y) / 2 over all run pairs,
     divided by n m (a multiple of 1/(2 n m), so exact; rliable's 0.5 for equal columns is the
     same number), then averaged over strata in the same order: equal to rliable's result bit
-    for bit (tests/experiments/test_stats.py), 100x faster in the bootstrap loop.
+    for bit (tests/experiments/test_stats.py), about 800x faster per call in the bootstrap loop.
     """
     gt = (x[:, None, :] > y[None, :, :]).sum(axis=(0, 1))
     eq = (x[:, None, :] == y[None, :, :]).sum(axis=(0, 1))

@@ -28,11 +28,9 @@ def load(name: str):
     path = HERE / f"{name}_RL-v0" / "study.log"
     if not path.is_file():
         return None
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
+    from agents.learning._storage import open_storage  # the journal storage predef tune wrote
 
-    storage = JournalStorage(JournalFileBackend(str(path)))
-    return optuna.load_study(study_name=f"{name}_rl_v0_i12", storage=storage)
+    return optuna.load_study(study_name=f"{name}_rl_v0_i12", storage=open_storage(None, path))
 
 
 def shipped_value(name: str, budget: int) -> float | None:
