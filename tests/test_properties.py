@@ -47,6 +47,15 @@ def test_env_kwargs_give_an_env_or_a_named_error(kwargs) -> None:
     assert env.observation_space.contains(obs)
 
 
+def test_u_max_beyond_float32_is_a_named_error() -> None:
+    """Found by the property above: a u_max that float32 rounds to inf made gymnasium's Box
+    raise from deep inside; it is a ConfigError naming u_max and its range."""
+    big = float(np.finfo(np.float32).max)
+    QuantizedElectromechEnv(u_max=big)
+    with pytest.raises(ConfigError, match=r"u_max must lie in \(0, 3.402823e\+38\]"):
+        QuantizedElectromechEnv(u_max=float(np.nextafter(big, np.inf)))
+
+
 @SETTINGS
 @given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                           st.lists(st.floats(-1e7, 1e7), min_size=0, max_size=3)), max_size=8),
