@@ -164,34 +164,27 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
     out = []
     v0, robust = RL_TASKS
     learned = [r for r in rows if r.task == v0 and r.learned]
+    t1 = ("RL-v0: best learned policy settles 100 % of 1000 MC starts, worst max|e| after T_j <= "
+          "0.01 rad")
     if not learned:
-        out.append(("RL-v0: best learned policy settles 100 % of 1000 MC starts, worst max|e| after "
-                    "T_j <= 0.01 rad", "not yet measured", "no learned run on RL-v0"))
+        out.append((t1, "not yet measured", "no learned run on RL-v0"))
     else:
-        best = max(learned, key=lambda r: (st[(v0, r.agent)]["settled"].point, -r.worst_mc_error()))
-        runs_ok = [(x.seed, float(np.mean(e["mc_settled"])), float(np.nanmax(e["mc_max_error"])))
-                   for x, e in zip(best.runs, best.evals)]
-        top = max(runs_ok, key=lambda t: (t[1], -t[2]))
-        met = top[1] == 1.0 and top[2] <= MAX_ERROR_TARGET
-        out.append(("RL-v0: best learned policy settles 100 % of 1000 MC starts, worst max|e| after "
-                    "T_j <= 0.01 rad", "met" if met else "not met",
-                    f"best run {best.agent} seed {top[0]}: {100 * top[1]:.1f} % settled, worst "
-                    f"max|e| after T_j {top[2]:.3g} rad"))
+        # a policy is one run (one seed's model): the best over every run of every row
+        runs_ok = [(r.agent, x.seed, float(np.mean(e["mc_settled"])), float(np.nanmax(e["mc_max_error"])))
+                   for r in learned for x, e in zip(r.runs, r.evals)]
+        top = max(runs_ok, key=lambda t: (t[2], -t[3]))
+        met = top[2] == 1.0 and top[3] <= MAX_ERROR_TARGET
+        out.append((t1, "met" if met else "not met",
+                    f"best run {top[0]} seed {top[1]}: {100 * top[2]:.1f} % settled, worst "
+                    f"max|e| after T_j {top[3]:.3g} rad"))
     tuned = next((r for r in rows if r.task == v0 and r.agent == "tuned"), None)
     res = [r for r in rows if r.task == v0 and r.learned and "_res_tuned" in r.agent]
     t2 = "RL-v0: a residual on the tuned controller cuts its IAE by >= 50 % at 100 % settled"
     if tuned is None or not res:
         out.append((t2, "not yet measured", "no residual-on-tuned run on RL-v0 finished"))
     else:
-        t_iae = st[(v0, "tuned")]["iae"].point
-        cuts = [(r.agent, 1 - st[(v0, r.agent)]["iae"].point / t_iae, st[(v0, r.agent)]["settled"].point)
-                for r in res]
-        # the row closest to the target: a >= 50 % cut first, then the settled fraction, then the cut
-        best = max(cuts, key=lambda c: (c[1] >= 0.5, c[2], c[1]))
-        met = best[1] >= 0.5 and best[2] == 1.0
-        out.append((t2, "met" if met else "not met",
-                    f"{best[0]}: IQM IAE {100 * best[1]:.1f} % below tuned's {t_iae:.3g}, "
-                    f"{100 * best[2]:.1f} % settled"))
+        t2_verdict, t2_text = _residual_target(res, tuned, st, v0)
+        out.append((t2, t2_verdict, t2_text))
     t3 = "Robust-v0: best learned IQM normalised score above every analytic controller's"
     learned_r = [r for r in rows if r.task == robust and r.learned]
     analytic_r = [r for r in rows if r.task == robust and not r.learned]
@@ -205,6 +198,27 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
                     f"{best.agent} {b.format('.1f')} against the best analytic ({top.agent}) "
                     f"{a.format('.1f')}"))
     return out
+
+
+def _residual_target(res: list[Row], tuned: Row, st: dict, task: str) -> tuple[str, str]:
+    """Target 2 per policy (one run) and per row: each run's IQM IAE over its 20 episodes against
+    the tuned controller's, with the run's own Monte Carlo settled fraction."""
+    from scipy.stats import trim_mean
+
+    t_iae = float(trim_mean(tuned.matrix("iae").ravel(), 0.25))
+    runs = [(r.agent, x.seed, 1 - float(trim_mean(m, 0.25)) / t_iae, float(np.mean(e["mc_settled"])))
+            for r in res for x, e, m in zip(r.runs, r.evals, r.matrix("iae"))]
+    ok = [c for c in runs if c[2] >= 0.5 and c[3] == 1.0]
+    # the run closest to the target: a >= 50 % cut first, then the settled fraction, then the cut
+    best = max(ok or runs, key=lambda c: (c[2] >= 0.5, c[3], c[2]))
+    row = next(r for r in res if r.agent == best[0])
+    n_ok = sum(c[0] == best[0] for c in ok)
+    s = st[(task, row.agent)]
+    text = (f"best run {best[0]} seed {best[1]}: IQM IAE {100 * best[2]:.1f} % below tuned's "
+            f"{t_iae:.3g}, {100 * best[3]:.1f} % settled; {n_ok} of the row's {len(row.runs)} runs "
+            f"meet it (row IQM: IAE {100 * (1 - s['iae'].point / t_iae):.1f} % below, "
+            f"{100 * s['settled'].point:.1f} % settled)")
+    return ("met" if ok else "not met"), text
 
 
 def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:

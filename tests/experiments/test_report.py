@@ -147,3 +147,41 @@ def test_two_sweep_tables_keep_their_rows_apart(tmp_path):
         folders.append(folder)
     assert [r.agent for r in policy_runs.find_runs(folders)] == ["ppo (pilot)", "ppo (rerun)"]
     assert [r.agent for r in policy_runs.find_runs(folders[:1])] == ["ppo"]
+
+
+def _row(agent, iaes, settled, max_err, task=V0, learned=True):
+    """A report Row of one run per entry of ``iaes`` (episode IAEs) without files."""
+    from types import SimpleNamespace
+
+    runs = [SimpleNamespace(seed=s, learned=learned) for s in range(len(iaes))]
+    evals = [{"episodes": {"iae": np.asarray(a, float), "duration": np.full(len(a), 40.0)},
+              "mc_settled": np.asarray(f, float), "mc_max_error": np.asarray(m, float)}
+             for a, f, m in zip(iaes, settled, max_err)]
+    return rep.Row(task, agent, runs, evals)
+
+
+def _point_stats(rows, iae, settled):
+    from types import SimpleNamespace
+
+    return {(r.task, r.agent): {"iae": SimpleNamespace(point=iae[r.agent]),
+                                "settled": SimpleNamespace(point=settled[r.agent])} for r in rows}
+
+
+def test_targets_judge_each_policy_as_one_run():
+    """Targets 1 and 2 name the best single run over all rows: one seed of a residual on tuned that
+    halves the tuned IAE with every MC start settled meets target 2 though its row's IQM does not;
+    target 1 takes a run of a row whose IQM settled fraction is not the highest."""
+    tuned = _row("tuned", [[100.0] * 4], [[1, 0]], [[0.5, np.inf]], learned=False)
+    res = _row("ppo_res_tuned", [[10.0] * 4, [90.0] * 4, [90.0] * 4], [[1, 1], [1, 0], [0, 0]],
+               [[0.04, 0.03], [0.02, np.inf], [np.inf, np.inf]])
+    other = _row("ppo", [[1.0] * 4] * 2, [[1, 1], [1, 1]], [[0.02, 0.02], [0.005, 0.008]])
+    rows = [tuned, res, other]
+    st = _point_stats(rows, {"tuned": 100.0, "ppo_res_tuned": 90.0, "ppo": 1.0},
+                      {"tuned": 0.5, "ppo_res_tuned": 0.5, "ppo": 1.0})
+    (t1, v1, m1), (t2, v2, m2) = rep.targets(rows, st)[:2]
+    assert v1 == "met" and "ppo seed 1" in m1 and "0.008 rad" in m1
+    assert v2 == "met" and "ppo_res_tuned seed 0" in m2 and "90.0 % below" in m2
+    assert "1 of the row's 3 runs" in m2 and "row IQM: IAE 10.0 % below" in m2
+    res.evals[0]["mc_settled"][1] = 0  # no run at 100 % settled any more
+    v2 = rep.targets(rows, st)[1][1]
+    assert v2 == "not met"
