@@ -2,7 +2,8 @@
 
     python results/rl/precision/summarise.py      # -> results/rl/precision/summary.md
 
-For every RL-v0 PPO run (final and best model) of the precision, precision_wide and verdict2 grids,
+For every RL-v0 PPO run (final and best model) of the precision, precision_wide,
+precision_residual, verdict2 and verdict_tuned_residual grids,
 from its stored ``montecarlo/`` (``predef montecarlo --n 1000 --seed 0``, as ``predef report``
 made it): the fraction settled by T_j, the median and worst max |e| after T_j over the 1000
 starts, the fraction at or under 0.01 rad, and the same inside the RL id's training box
@@ -19,8 +20,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 RL = HERE.parent
 FOLDERS = {"precision": RL / "precision" / "RL-v0", "precision_wide": RL / "precision_wide" / "RL-v0",
-           "verdict2": RL / "verdict2" / "RL-v0"}
-AGENTS = ("ppo", "ppo_res")
+           "precision_residual": RL / "precision_residual" / "RL-v0",
+           "verdict2": RL / "verdict2" / "RL-v0",
+           "verdict_tuned_residual": RL / "verdict_tuned_residual" / "RL-v0"}
+AGENTS = ("ppo", "ppo_res", "ppo_res_tuned")
 
 
 def row(name: str, mc: Path) -> str:
@@ -46,7 +49,7 @@ def main() -> None:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for folder, root in FOLDERS.items():
         for agent in AGENTS:
-            for run in sorted(root.glob(f"{agent}_s*")):
+            for run in sorted(root.glob(f"{agent}_s[0-9]*")):
                 for model, mc in (("final", run / "montecarlo"), ("best", run / "best" / "montecarlo")):
                     if (mc / "summary.json").is_file():
                         lines.append(row(f"{folder} {run.name} {model}", mc))
