@@ -1,4 +1,4 @@
-# Tuned by predef tune (study ppo_res_tuned_rl_v0_i12, trial 32 of 36, value 162.377)
+# Tuned by predef tune (study ppo_res_tuned_rl_v0_i12, trial 32 of 50, value 162.377)
 # params: {"batch_size": 256, "n_steps": 16, "gamma": 0.98, "learning_rate": 0.0009819266266509234, "ent_coef": 8.964151915460966e-05, "clip_range": 0.2, "n_epochs": 10, "gae_lambda": 0.95, "max_grad_norm": 1.0, "vf_coef": 0.08243891626132194, "net_arch": "small", "activation_fn": "tanh", "log_std_init": -0.2975137188519266, "residual_scale": 8000.0}
 algo: ppo
 description: 'PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a);
