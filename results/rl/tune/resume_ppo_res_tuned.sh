@@ -4,6 +4,8 @@
 #              (2 workers x 8 trials; best 102.9 (trial 19) -> 162.4 (trial 32), 36 trials in all)
 #   session 5: WORKERS=1 TRIALS=14 TIME_BOX=1800 bash results/rl/tune/resume_ppo_res_tuned.sh \
 #                  configs/train/tuned/ppo_residual_tuned_QuantizedElectromechRL-v0.session5.yaml
+#              (14 more, 50 in all; best still trial 32, so that file equalled the session-4 one and
+#              was not kept)
 # The study's tuned config goes to a separate file (argument 1; default the session-4 one) so that
 # the grids that use an earlier best keep their config and their grid hash.
 . .venv/bin/activate
