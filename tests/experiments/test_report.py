@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -185,3 +186,22 @@ def test_targets_judge_each_policy_as_one_run():
     res.evals[0]["mc_settled"][1] = 0  # no run at 100 % settled any more
     v2 = rep.targets(rows, st)[1][1]
     assert v2 == "not met"
+
+
+def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
+    def scored(agent, scores, learned=True):
+        r = _row(agent, [[1.0] * len(s) for s in scores], [[1]] * len(scores), [[0.0]] * len(scores),
+                 task=ROBUST, learned=learned)
+        for e, s in zip(r.evals, scores):
+            e["episodes"]["normalized_score"] = np.asarray(s, float)
+        return r
+
+    oracle = scored("oracle", [[101.0, 102.0, 101.5, 101.5]], learned=False)
+    ppo = scored("ppo", [[90.0] * 4, [103.0, 104.0, 102.0, 0.0]])  # IQM over episodes: 102.5
+    rows = [oracle, ppo]
+    st = {(ROBUST, r.agent): {"score": SimpleNamespace(point=p, format=lambda f, p=p: f"{p:{f}}")}
+          for r, p in ((oracle, 101.5), (ppo, 96.0))}
+    verdict, text = rep.targets(rows, st)[2][1:]
+    assert verdict == "met" and "ppo seed 1: IQM 102.5" in text and "(oracle) 101.5" in text
+    ppo.evals[1]["episodes"]["normalized_score"][:] = 101.0
+    assert rep.targets(rows, st)[2][1] == "not met"
