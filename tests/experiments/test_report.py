@@ -152,8 +152,6 @@ def test_two_sweep_tables_keep_their_rows_apart(tmp_path):
 
 def _row(agent, iaes, settled, max_err, task=V0, learned=True):
     """A report Row of one run per entry of ``iaes`` (episode IAEs) without files."""
-    from types import SimpleNamespace
-
     runs = [SimpleNamespace(seed=s, learned=learned) for s in range(len(iaes))]
     evals = [{"episodes": {"iae": np.asarray(a, float), "duration": np.full(len(a), 40.0)},
               "mc_settled": np.asarray(f, float), "mc_max_error": np.asarray(m, float)}
@@ -162,8 +160,6 @@ def _row(agent, iaes, settled, max_err, task=V0, learned=True):
 
 
 def _point_stats(rows, iae, settled):
-    from types import SimpleNamespace
-
     return {(r.task, r.agent): {"iae": SimpleNamespace(point=iae[r.agent]),
                                 "settled": SimpleNamespace(point=settled[r.agent])} for r in rows}
 
