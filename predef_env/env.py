@@ -80,6 +80,7 @@ from predef_env.constraints import constrained_reward, monitor
 from predef_env.dynamics import HeldInputIntegrator
 from predef_env.env_config import (
     RENDER_MODES,
+    U_MAX_LIMIT,
     EnvConfig,
     check_horizon,
     check_state,
@@ -187,6 +188,10 @@ class QuantizedElectromechEnv(gym.Env):
             if not isinstance(self.plant, ElectromechanicalPlant):
                 raise ConfigError("v0_max needs the electromechanical plant (u = v0/(M L))")
             self.u_max = self.plant.u_from_voltage(cfg.v0_max)
+            if not self.u_max <= U_MAX_LIMIT:
+                v_limit = self.plant.voltage_from_u(U_MAX_LIMIT)
+                raise ConfigError(f"v0_max must lie in (0, {v_limit:.7g}] V for this plant (u_max = "
+                                  f"v0_max / (M L) <= {U_MAX_LIMIT:.7g} rad/s^3), got {cfg.v0_max!r}")
         else:
             self.u_max = 1e6 if cfg.u_max is None else cfg.u_max
         # supply_fraction: a in [-1, 1] is v0 / v0_max, so u = a v0_max / (M L) of the true

@@ -39,7 +39,10 @@ __all__ = ["EnvConfig", "RewardConfig", "RENDER_MODES", "PAPER_QUANTIZER", "chec
 
 RENDER_MODES = ("human", "rgb_array")  # frames drawn by predef_env.rendering
 PAPER_QUANTIZER = {"rho": 0.96, "u_min": 0.99}
-_FLOAT32_MAX = float(np.finfo(np.float32).max)  # largest finite bound of a float32 Box
+# The action space is a float32 Box of +-u_max and the observation bound of Q(u) is about 2 u_max:
+# both must stay finite in float32, so u_max (given, or v0_max / (M L)) is at most a quarter of
+# float32's largest value.
+U_MAX_LIMIT = float(np.finfo(np.float32).max) / 4.0
 
 
 @dataclasses.dataclass
@@ -110,10 +113,9 @@ class EnvConfig:
             self.substeps = check_int("substeps", self.substeps, 1)
         if self.u_max is not None:
             self.u_max = check_positive("u_max", self.u_max)
-            # the action space is a float32 Box of +-u_max (or scaled by it): it must be finite there
-            if self.u_max > _FLOAT32_MAX:
-                raise ConfigError(f"u_max must lie in (0, {_FLOAT32_MAX:.7g}] rad/s^3 (the float32 "
-                                  f"action space), got {self.u_max!r}")
+            if self.u_max > U_MAX_LIMIT:
+                raise ConfigError(f"u_max must lie in (0, {U_MAX_LIMIT:.7g}] rad/s^3 (finite float32 "
+                                  f"action and observation bounds), got {self.u_max!r}")
         if self.v0_max is not None:
             self.v0_max = check_positive("v0_max", self.v0_max)
             if self.u_max is not None:

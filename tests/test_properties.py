@@ -9,6 +9,7 @@ and a deadline keep it fast.
 from __future__ import annotations
 
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -49,11 +50,19 @@ def test_env_kwargs_give_an_env_or_a_named_error(kwargs) -> None:
 
 def test_u_max_beyond_float32_is_a_named_error() -> None:
     """Found by the property above: a u_max that float32 rounds to inf made gymnasium's Box
-    raise from deep inside; it is a ConfigError naming u_max and its range."""
-    big = float(np.finfo(np.float32).max)
-    QuantizedElectromechEnv(u_max=big)
-    with pytest.raises(ConfigError, match=r"u_max must lie in \(0, 3.402823e\+38\]"):
+    raise from deep inside; u_max (given, or v0_max / (M L)) is a ConfigError naming it and its
+    range beyond a quarter of float32's largest value, where the Q(u) observation bound ~2 u_max
+    would overflow too."""
+    big = float(np.finfo(np.float32).max) / 4
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow in the float32 bounds at the limit
+        env = QuantizedElectromechEnv(u_max=big)
+    assert np.all(np.isfinite(env.observation_space.high)) and env.action_space.high[0] == np.float32(big)
+    with pytest.raises(ConfigError, match=r"u_max must lie in \(0, 8.507059e\+37\]"):
         QuantizedElectromechEnv(u_max=float(np.nextafter(big, np.inf)))
+    with pytest.raises(ConfigError, match=r"v0_max must lie in \(0, .* V for this plant"):
+        QuantizedElectromechEnv(v0_max=1e300)
+    QuantizedElectromechEnv(v0_max=24.0)
 
 
 @SETTINGS
