@@ -38,12 +38,14 @@ DEFAULT_RUN_CONFIG = CONFIG_DIR / "dawson1994.yaml"
 
 _TOP_KEYS = ("algo", "description", "run_config", "controller", "n_timesteps", "n_envs",
              "env_overrides", "eval_env_overrides", "obs_exclude", "normalize", "scratch",
-             "residual", "hyperparams", "eval", "checkpoint_freq", "checkpoint_keep", "torch_threads")
+             "residual", "hyperparams", "eval", "checkpoint_freq", "checkpoint_keep", "torch_threads",
+             "init_from")
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 _SCRATCH_KEYS = ("u_limit", "hyperparams")
 _RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "clip_base", "zero_init",
                   "log_std_init", "noise_std", "warmup_steps", "hyperparams")
 _EVAL_KEYS = ("freq", "n_episodes", "seeds", "plateau_fraction")
+_INIT_FROM_KEYS = ("run", "which")
 
 
 def deep_update(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
@@ -112,6 +114,7 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
         raise ConfigError(f"train config {path}: eval.plateau_fraction must be a number in (0, 1] "
                           f"(the flat share of the budget that ends a run) or null, got {frac!r}")
     base_dir = path.resolve().parent
+    cfg["init_from"] = _init_from(cfg.get("init_from"), path, base_dir)
     run_config = cfg.get("run_config") or DEFAULT_RUN_CONFIG
     cfg["run_config"] = str(_resolve(run_config, base_dir))
     if cfg.get("controller") is not None and isinstance(cfg["controller"], str):
@@ -129,6 +132,31 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
     cfg.setdefault("torch_threads", 1)
     cfg["config_path"] = str(path.resolve())
     return cfg
+
+
+def _init_from(spec: Any, path: Path, base_dir: Path) -> dict[str, str] | None:
+    """``init_from: {run: DIR, which: best|final}``: start the networks (and the VecNormalize
+    observation statistics) from a run directory that :func:`~agents.learning.training.train`
+    wrote, i.e. fine-tune it; null: a fresh network."""
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"train config {path}: init_from must be a mapping {{run: DIR, which: "
+                          f"best|final}} or null, got {spec!r}")
+    spec = dict(spec)
+    reject_unknown(f"train config {path}: init_from", spec, _INIT_FROM_KEYS)
+    which = spec.get("which", "best")
+    if which not in ("best", "final"):
+        raise ConfigError(f"train config {path}: init_from.which must be 'best' or 'final', got {which!r}")
+    if not isinstance(spec.get("run"), (str, Path)):
+        raise ConfigError(f"train config {path}: init_from.run must be a run directory, got "
+                          f"{spec.get('run')!r}")
+    run = _resolve(spec["run"], base_dir)
+    model = run / ("best_model.zip" if which == "best" else "model.zip")
+    if not model.is_file():
+        raise ConfigError(f"train config {path}: init_from.run {spec['run']!r} has no {model.name} "
+                          f"(a run directory written by predef train, which={which!r})")
+    return {"run": str(run), "which": which}
 
 
 def _resolve(p: str | Path, base_dir: Path) -> Path:

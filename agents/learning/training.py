@@ -54,12 +54,18 @@ Files in the run directory: ``model.zip`` + ``vecnormalize.pkl`` (final), ``best
 (TensorBoard), ``resolved_config.yaml`` (everything needed to rebuild env, wrappers and base
 controller) and ``train_summary.json`` (timesteps, wall-clock, steps/s).
 
+Fine-tuning: ``init_from: {run: DIR, which: best|final}`` in the train config starts the
+networks (weights and optimiser state) and the VecNormalize observation statistics from a
+finished run of the same algorithm, kind and features (:func:`init_from_run`); the config's own
+hyperparameters, environment and budget apply from there.
+
 Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` stays fast.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import math
 import platform
 import shutil
@@ -85,7 +91,7 @@ from agents.learning.model import (
 from agents.outputs import check_run_dir, dumps_json, write_json
 from agents.paths import resolve_config
 from agents.run_config import controller_dict
-from predef_env.config import ConfigError, check_int, dump_yaml
+from predef_env.config import ConfigError, check_int, dump_yaml, load_yaml
 
 __all__ = ["train"]
 
@@ -207,6 +213,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     initial_action = check_zero_initial_action(model) if residual and ckpt is None else None
     if residual and ckpt is None and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
         raise RuntimeError(f"residual agent's initial deterministic action is {initial_action}, not 0")
+    if cfg.get("init_from") and ckpt is None:  # fine-tune: a resumed run has its own weights
+        init_from_run(model, venv, cfg["init_from"], cfg, residual)
 
     eval_freq = max(int(ev.get("freq", 10_000)) // n_envs, 1)
     plateau = None
@@ -262,6 +270,37 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     venv.close()
     eval_env.close()
     return summary
+
+
+def init_from_run(model: Any, venv: Any, spec: Mapping[str, str], cfg: Mapping[str, Any],
+                  residual: bool) -> None:
+    """Load the networks of the run ``spec["run"]`` (``best_model.zip`` or ``model.zip``, SB3's
+    ``set_parameters``: weights and optimiser state) into ``model`` and its VecNormalize
+    observation (and return) statistics into ``venv``, which keeps updating them. The run must
+    be of the same algorithm, kind (residual or not) and features; the new config's
+    hyperparameters (learning rate, ...) apply from the first update."""
+    import pickle
+
+    run = Path(spec["run"])
+    resolved = load_yaml(run / "resolved_config.yaml")
+    algo = cfg["algo"]
+    if resolved.get("algo") != algo or bool(resolved.get("residual_agent")) != residual:
+        raise ConfigError(f"init_from.run {run} is a {resolved.get('algo')} "
+                          f"{'residual' if resolved.get('residual_agent') else 'from-scratch'} run; "
+                          f"this one is {algo} {'residual' if residual else 'from scratch'}")
+    names, _ = feature_names(cfg, build_env(cfg, residual).unwrapped, residual)
+    if list(resolved.get("features", [])) != list(names):
+        raise ConfigError(f"init_from.run {run} was trained on features {resolved.get('features')}, "
+                          f"this run's are {names} (obs_exclude / include_base_action_in_obs)")
+    which = spec["which"]
+    model.set_parameters(str(run / ("best_model.zip" if which == "best" else "model.zip")),
+                         exact_match=True, device=model.device)
+    vn_file = run / ("vecnormalize_best.pkl" if which == "best" else "vecnormalize.pkl")
+    if vn_file.is_file():
+        with vn_file.open("rb") as fh:
+            saved = pickle.load(fh)
+        venv.obs_rms = copy.deepcopy(saved.obs_rms)
+        venv.ret_rms = copy.deepcopy(saved.ret_rms)
 
 
 def _prepare_run_dir(out: Path, overwrite: bool) -> None:

@@ -245,3 +245,44 @@ def test_bad_checkpoint_keep_is_named():
 
     with pytest.raises(ConfigError, match="checkpoint_keep must be an integer"):
         load_train_config("ppo", overrides={"checkpoint_keep": 1.5})
+
+
+def test_init_from_fine_tunes_a_finished_run(tmp_path):
+    """init_from starts from a run's weights and observation statistics: with a 1e-30 learning
+    rate the fine-tuned networks equal the run's, and its VecNormalize counts carry on."""
+    import pickle
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.learning.training import train
+    from predef_env.config import ConfigError
+
+    first = tmp_path / "first"
+    train("ppo", timesteps=256, seed=0, out=first, progress_bar=False, overrides=_tiny("ppo"))
+    second = tmp_path / "second"
+    train("ppo", timesteps=256, seed=1, out=second, progress_bar=False, overrides=_tiny(
+        "ppo", **{"init_from.run": str(first), "init_from.which": "final",
+                  "hyperparams.learning_rate": 1e-30}))
+    a = PPO.load(first / "model.zip").policy.state_dict()
+    b = PPO.load(second / "model.zip").policy.state_dict()
+    assert a.keys() == b.keys() and all(torch.allclose(a[k], b[k], rtol=0, atol=1e-20) for k in a)
+    fresh = tmp_path / "fresh"
+    train("ppo", timesteps=256, seed=1, out=fresh, progress_bar=False,
+          overrides=_tiny("ppo", **{"hyperparams.learning_rate": 1e-30}))
+    c = PPO.load(fresh / "model.zip").policy.state_dict()
+    # seed 1 from scratch gives other weights
+    assert not all(torch.allclose(a[k], c[k], rtol=0, atol=1e-20) for k in a)
+    counts = [pickle.loads((d / "vecnormalize.pkl").read_bytes()).obs_rms.count for d in (first, second)]
+    assert counts[1] > counts[0] + 200  # the run's statistics, updated by the new steps
+
+    bad = {"init_from.run": str(first)}
+    with pytest.raises(ConfigError, match="from-scratch run; this one is ppo residual"):
+        train("ppo", residual=True, timesteps=64, out=tmp_path / "r", progress_bar=False,
+              overrides=_tiny("ppo", **bad, **{"init_from.which": "final"}))
+    with pytest.raises(ConfigError, match="init_from.which must be 'best' or 'final'"):
+        train("ppo", timesteps=64, out=tmp_path / "w", progress_bar=False,
+              overrides=_tiny("ppo", **bad, **{"init_from.which": "last"}))
+    with pytest.raises(ConfigError, match="has no model.zip"):
+        train("ppo", timesteps=64, out=tmp_path / "m", progress_bar=False,
+              overrides=_tiny("ppo", **{"init_from.run": str(tmp_path), "init_from.which": "final"}))
