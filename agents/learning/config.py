@@ -183,5 +183,8 @@ def portable_paths(cfg: Mapping[str, Any]) -> dict[str, Any]:
     records them (``configs/...`` or relative to the project), as saved next to results."""
     from agents.paths import portable_path
 
-    return {k: (portable_path(v) if k in PATH_KEYS and isinstance(v, str) else v)
-            for k, v in cfg.items()}
+    out = {k: (portable_path(v) if k in PATH_KEYS and isinstance(v, str) else v)
+           for k, v in cfg.items()}
+    if isinstance(out.get("init_from"), Mapping):  # the run fine-tuned from
+        out["init_from"] = {**out["init_from"], "run": portable_path(out["init_from"]["run"])}
+    return out

@@ -4,6 +4,7 @@ test that trains PPO/SAC/TD3 (pure and residual) for a few hundred steps and loa
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -273,6 +274,10 @@ def test_init_from_fine_tunes_a_finished_run(tmp_path):
     c = PPO.load(fresh / "model.zip").policy.state_dict()
     # seed 1 from scratch gives other weights
     assert not all(torch.allclose(a[k], c[k], rtol=0, atol=1e-20) for k in a)
+    import yaml
+
+    saved = yaml.safe_load((second / "resolved_config.yaml").read_text())["init_from"]
+    assert saved["which"] == "final" and Path(saved["run"]).name == "first"
     counts = [pickle.loads((d / "vecnormalize.pkl").read_bytes()).obs_rms.count for d in (first, second)]
     assert counts[1] > counts[0] + 200  # the run's statistics, updated by the new steps
 
