@@ -2,7 +2,7 @@
 
     python results/rl/precision/summarise.py      # -> results/rl/precision/summary.md
 
-For every RL-v0 PPO run (final and best model) of the precision, precision_wide, precision_wide_select,
+For every RL-v0 PPO run (final and best model) of the precision, precision_wide, precision_wide_select(_precise), precision_finetune,
 precision_residual, verdict2 and verdict_tuned_residual grids,
 from its stored ``montecarlo/`` (``predef montecarlo --n 1000 --seed 0``, as ``predef report``
 made it): the fraction settled by T_j, the median and worst max |e| after T_j over the 1000
@@ -21,6 +21,8 @@ HERE = Path(__file__).resolve().parent
 RL = HERE.parent
 FOLDERS = {"precision": RL / "precision" / "RL-v0", "precision_wide": RL / "precision_wide" / "RL-v0",
            "precision_wide_select": RL / "precision_wide_select" / "RL-v0",
+           "precision_wide_select_precise": RL / "precision_wide_select_precise" / "RL-v0",
+           "precision_finetune": RL / "precision_finetune" / "RL-v0",
            "precision_residual": RL / "precision_residual" / "RL-v0",
            "verdict2": RL / "verdict2" / "RL-v0",
            "verdict_tuned_residual": RL / "verdict_tuned_residual" / "RL-v0"}
