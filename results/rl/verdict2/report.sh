@@ -6,5 +6,8 @@
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 predef report --results results/rl/verdict --results results/rl/verdict2 \
     --results results/rl/verdict_tuned --results results/rl/verdict_tuned_residual \
-    --results results/rl/precision --results results/rl/precision_wide --results results/rl/short \
+    --results results/rl/precision --results results/rl/precision_wide \
+    --results results/rl/precision_wide_select --results results/rl/precision_wide_select_precise \
+    --results results/rl/precision_finetune --results results/rl/precision_residual \
+    --results results/rl/robust_select --results results/rl/short \
     --out docs --best results/rl/best --quiet
