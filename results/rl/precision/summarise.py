@@ -2,8 +2,9 @@
 
     python results/rl/precision/summarise.py      # -> results/rl/precision/summary.md
 
-For every RL-v0 PPO run (final and best model) of the precision, precision_wide, precision_wide_select(_precise), precision_finetune,
-precision_residual, verdict2 and verdict_tuned_residual grids,
+For every RL-v0 PPO run (final and best model) of the precision, precision_wide,
+precision_wide_select(_precise), precision_finetune, precision_residual, verdict2 and
+verdict_tuned_residual grids,
 from its stored ``montecarlo/`` (``predef montecarlo --n 1000 --seed 0``, as ``predef report``
 made it): the fraction settled by T_j, the median and worst max |e| after T_j over the 1000
 starts, the fraction at or under 0.01 rad, and the same inside the RL id's training box
