@@ -27,7 +27,7 @@ RUN = HERE / "RL-v0" / "ppo_s2"
 def replay(env, policy, x0: np.ndarray) -> dict:
     obs, _ = env.reset(seed=0, options={"x0": [float(v) for v in x0]})
     policy.reset(0)
-    speed, a, info = 0.0, 0.0, {}
+    speed, a, info = abs(float(x0[1])), 0.0, {}
     truncated = False
     for _ in range(env.unwrapped.n_steps):
         action, _ = policy.predict(obs, deterministic=True)
