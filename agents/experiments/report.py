@@ -201,11 +201,27 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
         a_iqm = float(trim_mean(top.matrix("normalized_score").ravel(), 0.25))
         best = max(learned_r, key=lambda r: st[(robust, r.agent)]["score"].point)
         b, a = st[(robust, best.agent)]["score"], st[(robust, top.agent)]["score"]
+        run_ci = _run_interval(learned_r, top_run)
+        overlap = ("; the run's interval overlaps the analytic one's: no clear difference"
+                   if run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high else "")
         out.append((t3, "met" if top_run[2] > a_iqm else "not met",
-                    f"best run {top_run[0]} seed {top_run[1]}: IQM {top_run[2]:.1f} against the best "
-                    f"analytic ({top.agent}) {a.format('.1f')}; best row {best.agent} "
-                    f"{b.format('.1f')}"))
+                    f"best run {top_run[0]} seed {top_run[1]}: IQM "
+                    f"{run_ci.format('.1f') if run_ci is not None else f'{top_run[2]:.1f}'} against "
+                    f"the best analytic ({top.agent}) {a.format('.1f')}{overlap}; best row "
+                    f"{best.agent} {b.format('.1f')}"))
     return out
+
+
+def _run_interval(rows: list[Row], run: tuple, reps: int = 2000) -> Any:
+    """IQM and 95 % bootstrap interval of one run's episode scores (its episodes resampled, as
+    an analytic row's are); None where the run has a single episode."""
+    from agents.experiments import stats
+
+    row = next(r for r in rows if r.agent == run[0])
+    m = row.matrix("normalized_score")[[x.seed for x in row.runs].index(run[1])]
+    if m.size < 2:
+        return None
+    return stats.interval_estimates({"run": m[None, :]}, "iqm", reps)["run"]
 
 
 def _residual_target(res: list[Row], tuned: Row, st: dict, task: str) -> tuple[str, str]:

@@ -185,6 +185,8 @@ def test_targets_judge_each_policy_as_one_run():
 
 
 def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
+    from agents.experiments.stats import Estimate
+
     def scored(agent, scores, learned=True):
         r = _row(agent, [[1.0] * len(s) for s in scores], [[1]] * len(scores), [[0.0]] * len(scores),
                  task=ROBUST, learned=learned)
@@ -193,11 +195,15 @@ def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
         return r
 
     oracle = scored("oracle", [[101.0, 102.0, 101.5, 101.5]], learned=False)
-    ppo = scored("ppo", [[90.0] * 4, [103.0, 104.0, 102.0, 0.0]])  # IQM over episodes: 102.5
+    ppo = scored("ppo", [[90.0] * 4, [103.0, 104.0, 103.0, 104.0]])  # seed 1: IQM 103.5
     rows = [oracle, ppo]
-    st = {(ROBUST, r.agent): {"score": SimpleNamespace(point=p, format=lambda f, p=p: f"{p:{f}}")}
-          for r, p in ((oracle, 101.5), (ppo, 96.0))}
+    st = {(ROBUST, "oracle"): {"score": Estimate(101.5, 101.0, 102.0)},
+          (ROBUST, "ppo"): {"score": Estimate(96.0, 90.0, 103.5)}}
     verdict, text = rep.targets(rows, st)[2][1:]
-    assert verdict == "met" and "ppo seed 1: IQM 102.5" in text and "(oracle) 101.5" in text
+    assert verdict == "met" and "ppo seed 1: IQM 103.5 [103.0, 104.0]" in text
+    assert "(oracle) 101.5 [101.0, 102.0]" in text and "no clear difference" not in text
+    ppo.evals[1]["episodes"]["normalized_score"][:] = [101.8, 102.2, 101.9, 102.1]
+    verdict, text = rep.targets(rows, st)[2][1:]
+    assert verdict == "met" and "no clear difference" in text  # above, inside the interval
     ppo.evals[1]["episodes"]["normalized_score"][:] = 101.0
     assert rep.targets(rows, st)[2][1] == "not met"
