@@ -206,9 +206,9 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
                    if run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high else "")
         out.append((t3, "met" if top_run[2] > a_iqm else "not met",
                     f"best run {top_run[0]} seed {top_run[1]}: IQM "
-                    f"{run_ci.format('.1f') if run_ci is not None else f'{top_run[2]:.1f}'} against "
-                    f"the best analytic ({top.agent}) {a.format('.1f')}{overlap}; best row "
-                    f"{best.agent} {b.format('.1f')}"))
+                    f"{run_ci.format('.2f') if run_ci is not None else f'{top_run[2]:.2f}'} against "
+                    f"the best analytic ({top.agent}) {a_iqm:.2f} [{a.low:.2f}, {a.high:.2f}]{overlap}; "
+                    f"best row {best.agent} {b.format('.1f')}"))
     return out
 
 

@@ -200,8 +200,8 @@ def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
     st = {(ROBUST, "oracle"): {"score": Estimate(101.5, 101.0, 102.0)},
           (ROBUST, "ppo"): {"score": Estimate(96.0, 90.0, 103.5)}}
     verdict, text = rep.targets(rows, st)[2][1:]
-    assert verdict == "met" and "ppo seed 1: IQM 103.5 [103.0, 104.0]" in text
-    assert "(oracle) 101.5 [101.0, 102.0]" in text and "no clear difference" not in text
+    assert verdict == "met" and "ppo seed 1: IQM 103.50 [103.00, 104.00]" in text
+    assert "(oracle) 101.50 [101.00, 102.00]" in text and "no clear difference" not in text
     ppo.evals[1]["episodes"]["normalized_score"][:] = [101.8, 102.2, 101.9, 102.1]
     verdict, text = rep.targets(rows, st)[2][1:]
     assert verdict == "met" and "no clear difference" in text  # above, inside the interval
