@@ -1,5 +1,6 @@
 algo: ppo
-description: PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a)
+description: 'PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a);
+  tuned: study ''ppo_rl_robust_v0_i12'' trial 10, mean eval return 186.943'
 run_config: configs/tasks/QuantizedElectromechRL-Robust-v0.yaml
 n_timesteps: 60000
 n_envs: 64
@@ -21,30 +22,32 @@ checkpoint_freq: 100000
 checkpoint_keep: 2
 torch_threads: 1
 scratch:
-  u_limit: null
+  u_limit: 10000.0
 residual:
   scale: 8000.0
+  clip_base: true
   include_base_action_in_obs: false
   zero_init: true
   log_std_init: -1.6
   warmup_steps: 4096
   hyperparams: {}
-config_path: configs/train/ppo.yaml
+init_from: null
+config_path: configs/train/tuned/ppo_QuantizedElectromechRL-Robust-v0.yaml
 residual_agent: false
 seed: 0
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
-  n_steps: 64
-  batch_size: 1024
+  n_steps: 16
+  batch_size: 512
   n_epochs: 5
-  learning_rate: 0.0003
-  gamma: 0.99
+  learning_rate: 0.002640090780705323
+  gamma: 0.95
   gae_lambda: 0.95
   clip_range: 0.2
-  ent_coef: 0.0
-  vf_coef: 0.5
-  max_grad_norm: 0.5
+  ent_coef: 3.854499994717601e-06
+  vf_coef: 0.46848573522523085
+  max_grad_norm: 0.3
   policy_kwargs:
     net_arch:
       pi:
@@ -54,7 +57,7 @@ hyperparams_resolved:
       - 64
       - 64
     activation_fn: tanh
-    log_std_init: -1.0
+    log_std_init: -1.444243943471648
 env_resolved:
   plant: dawson1994
   quantizer:
@@ -195,5 +198,5 @@ versions:
   stable_baselines3: 2.9.2
   torch: 2.13.0+cpu
   gymnasium: 1.4.0
-u_limit_resolved: 1.0
+u_limit_resolved: 0.6687488549382717
 backend: sb3
