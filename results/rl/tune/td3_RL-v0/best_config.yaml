@@ -1,4 +1,4 @@
-# Tuned by predef tune (study td3_rl_v0_i12, trial 4 of 6, value 120.585)
+# Tuned by predef tune (study td3_rl_v0_i12, trial 4 of 17, value 120.585)
 # params: {"train_freq": 4, "gradient_steps_per_step": 2, "gamma": 0.99, "learning_rate": 0.00019333305020501716, "batch_size": 512, "buffer_size": 100000, "tau": 0.005, "net_arch": "small", "noise_std": 0.14521554294668604, "u_limit": 7500.0}
 algo: td3
 description: 'TD3, from scratch (u = u_limit a) or residual (u = u_base + scale a);

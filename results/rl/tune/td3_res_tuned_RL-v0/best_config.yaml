@@ -1,8 +1,8 @@
-# Tuned by predef tune (study td3_res_tuned_rl_v0_i12, trial 2 of 5, value -1681.49)
-# params: {"train_freq": 4, "gradient_steps_per_step": 2, "gamma": 0.999, "learning_rate": 0.00025465581928924377, "batch_size": 64, "buffer_size": 1000000, "tau": 0.05, "net_arch": "small", "noise_std": 0.1569744160400099, "residual_scale": 15000.0}
+# Tuned by predef tune (study td3_res_tuned_rl_v0_i12, trial 8 of 14, value 108.468)
+# params: {"train_freq": 1, "gradient_steps_per_step": 2, "gamma": 0.99, "learning_rate": 0.0049364646445342174, "batch_size": 256, "buffer_size": 100000, "tau": 0.02, "net_arch": "small", "noise_std": 0.19564466869107128, "residual_scale": 15000.0}
 algo: td3
 description: 'TD3, from scratch (u = u_limit a) or residual (u = u_base + scale a);
-  tuned: study ''td3_res_tuned_rl_v0_i12'' trial 2, mean eval return -1681.49'
+  tuned: study ''td3_res_tuned_rl_v0_i12'' trial 8, mean eval return 108.468'
 run_config: configs/tasks/QuantizedElectromechRL-v0.yaml
 n_timesteps: 15000
 n_envs: 8
@@ -28,19 +28,19 @@ residual:
   clip_base: true
   include_base_action_in_obs: false
   zero_init: true
-  noise_std: 0.1569744160400099
+  noise_std: 0.19564466869107128
   warmup_steps: 2000
   hyperparams:
     learning_starts: 100
     target_policy_noise: 0.05
     target_noise_clip: 0.1
-    gamma: 0.999
-    learning_rate: 0.00025465581928924377
-    batch_size: 64
-    buffer_size: 1000000
-    tau: 0.05
-    train_freq: 4
-    gradient_steps: 8
+    gamma: 0.99
+    learning_rate: 0.0049364646445342174
+    batch_size: 256
+    buffer_size: 100000
+    tau: 0.02
+    train_freq: 1
+    gradient_steps: 2
     policy_kwargs:
       net_arch:
       - 64
