@@ -191,17 +191,17 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
     if not learned_r or not analytic_r:
         out.append((t3, "not yet measured", "no learned run on Robust-v0"))
     else:
-        from scipy.stats import trim_mean
+        from agents.experiments.stats import iqm
 
         # a policy is one run: its IQM over its own episodes; the analytic rows are one run each
-        runs = [(r.agent, x.seed, float(trim_mean(m, 0.25)))
+        runs = [(r.agent, x.seed, iqm(m), m)
                 for r in learned_r for x, m in zip(r.runs, r.matrix("normalized_score"))]
         top_run = max(runs, key=lambda t: t[2])
         top = max(analytic_r, key=lambda r: st[(robust, r.agent)]["score"].point)
-        a_iqm = float(trim_mean(top.matrix("normalized_score").ravel(), 0.25))
+        a_iqm = iqm(top.matrix("normalized_score"))
         best = max(learned_r, key=lambda r: st[(robust, r.agent)]["score"].point)
         b, a = st[(robust, best.agent)]["score"], st[(robust, top.agent)]["score"]
-        run_ci = _run_interval(learned_r, top_run)
+        run_ci = _run_interval(top_run[3])
         overlap = ("; the run's interval overlaps the analytic one's: no clear difference"
                    if run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high else "")
         out.append((t3, "met" if top_run[2] > a_iqm else "not met",
@@ -212,25 +212,23 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
     return out
 
 
-def _run_interval(rows: list[Row], run: tuple, reps: int = 2000) -> Any:
+def _run_interval(scores: np.ndarray, reps: int = 2000) -> Any:
     """IQM and 95 % bootstrap interval of one run's episode scores (its episodes resampled, as
     an analytic row's are); None where the run has a single episode."""
     from agents.experiments import stats
 
-    row = next(r for r in rows if r.agent == run[0])
-    m = row.matrix("normalized_score")[[x.seed for x in row.runs].index(run[1])]
-    if m.size < 2:
+    if scores.size < 2:
         return None
-    return stats.interval_estimates({"run": m[None, :]}, "iqm", reps)["run"]
+    return stats.interval_estimates({"run": scores[None, :]}, "iqm", reps)["run"]
 
 
 def _residual_target(res: list[Row], tuned: Row, st: dict, task: str) -> tuple[str, str]:
     """Target 2 per policy (one run) and per row: each run's IQM IAE over its 20 episodes against
     the tuned controller's, with the run's own Monte Carlo settled fraction."""
-    from scipy.stats import trim_mean
+    from agents.experiments.stats import iqm
 
-    t_iae = float(trim_mean(tuned.matrix("iae").ravel(), 0.25))
-    runs = [(r.agent, x.seed, 1 - float(trim_mean(m, 0.25)) / t_iae, float(np.mean(e["mc_settled"])))
+    t_iae = iqm(tuned.matrix("iae"))
+    runs = [(r.agent, x.seed, 1 - iqm(m) / t_iae, float(np.mean(e["mc_settled"])))
             for r in res for x, e, m in zip(r.runs, r.evals, r.matrix("iae"))]
     ok = [c for c in runs if c[2] >= 0.5 and c[3] == 1.0]
     # the run closest to the target: a >= 50 % cut first, then the settled fraction, then the cut
