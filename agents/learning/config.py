@@ -28,6 +28,7 @@ __all__ = [
     "deep_update",
     "PATH_KEYS",
     "portable_paths",
+    "run_files",
 ]
 
 
@@ -134,6 +135,16 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
     return cfg
 
 
+def run_files(run: str | Path, which: str) -> tuple[Path, Path]:
+    """(model, VecNormalize statistics) of a run directory written by ``predef train``:
+    ``which`` "final" -> model.zip, vecnormalize.pkl; "best" -> best_model.zip,
+    vecnormalize_best.pkl (the best EvalCallback mean)."""
+    run = Path(run)
+    if which == "final":
+        return run / "model.zip", run / "vecnormalize.pkl"
+    return run / "best_model.zip", run / "vecnormalize_best.pkl"
+
+
 def _init_from(spec: Any, path: Path, base_dir: Path) -> dict[str, str] | None:
     """``init_from: {run: DIR, which: best|final}``: start the networks (and the VecNormalize
     observation statistics) from a run directory that :func:`~agents.learning.training.train`
@@ -152,7 +163,7 @@ def _init_from(spec: Any, path: Path, base_dir: Path) -> dict[str, str] | None:
         raise ConfigError(f"train config {path}: init_from.run must be a run directory, got "
                           f"{spec.get('run')!r}")
     run = _resolve(spec["run"], base_dir)
-    model = run / ("best_model.zip" if which == "best" else "model.zip")
+    model, _ = run_files(run, which)
     if not model.is_file():
         raise ConfigError(f"train config {path}: init_from.run {spec['run']!r} has no {model.name} "
                           f"(a run directory written by predef train, which={which!r})")

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.learning.config import run_files
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
 from agents.learning.residual import rescale_map, residual_input, residual_units, u_per_action
@@ -152,8 +153,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
     resolved = load_yaml(path / "resolved_config.yaml")
     if which not in ("final", "best"):
         raise ConfigError(f"which must be 'final' or 'best', got {which!r}")
-    model_file = path / ("model.zip" if which == "final" else "best_model.zip")
-    vn_file = path / ("vecnormalize.pkl" if which == "final" else "vecnormalize_best.pkl")
+    model_file, vn_file = run_files(path, which)
     if not model_file.is_file():
         raise ConfigError(f"no {model_file.name} in {path}")
     backend = resolved.get("backend", "sb3")

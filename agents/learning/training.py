@@ -79,7 +79,7 @@ import gymnasium as gym
 
 from agents.arguments import controller_config_arg, run_config_arg, train_config_arg
 from agents.cli import add_out, command
-from agents.learning.config import ALGOS, load_train_config, portable_paths, train_run_config
+from agents.learning.config import ALGOS, load_train_config, portable_paths, run_files, train_run_config
 from agents.learning.envs import build_env, feature_names
 from agents.learning.model import (
     BACKENDS,
@@ -213,8 +213,10 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     initial_action = check_zero_initial_action(model) if residual and ckpt is None else None
     if residual and ckpt is None and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
         raise RuntimeError(f"residual agent's initial deterministic action is {initial_action}, not 0")
+    env0 = build_env(cfg, residual)  # one env of the training stack: spaces, features, settings
     if cfg.get("init_from") and ckpt is None:  # fine-tune: a resumed run has its own weights
-        init_from_run(model, venv, cfg["init_from"], cfg, residual)
+        init_from_run(model, venv, cfg["init_from"], cfg["algo"], residual,
+                      feature_names(cfg, env0.unwrapped, residual)[0])
 
     eval_freq = max(int(ev.get("freq", 10_000)) // n_envs, 1)
     plateau = None
@@ -239,8 +241,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     if warmup > 0:
         callbacks.append(ActorFreezeCallback(warmup))
 
-    resolved = _resolved(cfg, residual, timesteps, seed, build_env(cfg, residual), eval_seeds,
-                         n_eval, hp)
+    resolved = _resolved(cfg, residual, timesteps, seed, env0, eval_seeds, n_eval, hp)
     resolved["backend"] = backend
     dump_yaml(resolved, out / "resolved_config.yaml")
     bar = bool(progress_bar) and _progress_bar_available()
@@ -272,30 +273,26 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     return summary
 
 
-def init_from_run(model: Any, venv: Any, spec: Mapping[str, str], cfg: Mapping[str, Any],
-                  residual: bool) -> None:
+def init_from_run(model: Any, venv: Any, spec: Mapping[str, str], algo: str, residual: bool,
+                  features: Sequence[str]) -> None:
     """Load the networks of the run ``spec["run"]`` (``best_model.zip`` or ``model.zip``, SB3's
     ``set_parameters``: weights and optimiser state) into ``model`` and its VecNormalize
     observation (and return) statistics into ``venv``, which keeps updating them. The run must
-    be of the same algorithm, kind (residual or not) and features; the new config's
-    hyperparameters (learning rate, ...) apply from the first update."""
+    be of the same algorithm, kind (residual or not) and ``features`` (this run's observation
+    entries); the new config's hyperparameters (learning rate, ...) apply from the first update."""
     import pickle
 
     run = Path(spec["run"])
     resolved = load_yaml(run / "resolved_config.yaml")
-    algo = cfg["algo"]
     if resolved.get("algo") != algo or bool(resolved.get("residual_agent")) != residual:
         raise ConfigError(f"init_from.run {run} is a {resolved.get('algo')} "
                           f"{'residual' if resolved.get('residual_agent') else 'from-scratch'} run; "
                           f"this one is {algo} {'residual' if residual else 'from scratch'}")
-    names, _ = feature_names(cfg, build_env(cfg, residual).unwrapped, residual)
-    if list(resolved.get("features", [])) != list(names):
+    if list(resolved.get("features", [])) != list(features):
         raise ConfigError(f"init_from.run {run} was trained on features {resolved.get('features')}, "
-                          f"this run's are {names} (obs_exclude / include_base_action_in_obs)")
-    which = spec["which"]
-    model.set_parameters(str(run / ("best_model.zip" if which == "best" else "model.zip")),
-                         exact_match=True, device=model.device)
-    vn_file = run / ("vecnormalize_best.pkl" if which == "best" else "vecnormalize.pkl")
+                          f"this run's are {list(features)} (obs_exclude / include_base_action_in_obs)")
+    model_file, vn_file = run_files(run, spec["which"])
+    model.set_parameters(str(model_file), exact_match=True, device=model.device)
     if vn_file.is_file():
         with vn_file.open("rb") as fh:
             saved = pickle.load(fh)
