@@ -1,8 +1,4 @@
 #!/bin/bash
-# One worker of the precision_finetune grid (configs/sweeps/precision_finetune.yaml); a rerun resumes the study:
+# One worker of study precision_finetune (configs/sweeps/precision_finetune.yaml); a rerun resumes it:
 #   nohup nice -n 10 bash results/rl/precision_finetune/worker.sh > results/rl/precision_finetune/worker_<n>.log 2>&1 &
-. .venv/bin/activate
-export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
-date
-predef sweep --grid configs/sweeps/precision_finetune.yaml
-date
+exec bash "$(dirname "$0")/../worker.sh" configs/sweeps/precision_finetune.yaml "$@"

@@ -1,8 +1,4 @@
 #!/bin/bash
-# One worker of the verdict_tuned_residual grid (configs/sweeps/verdict_tuned_residual.yaml); a rerun resumes the study:
+# One worker of study verdict_tuned_residual (configs/sweeps/verdict_tuned_residual.yaml); a rerun resumes it:
 #   nohup nice -n 10 bash results/rl/verdict_tuned_residual/worker.sh > results/rl/verdict_tuned_residual/worker_<n>.log 2>&1 &
-. .venv/bin/activate
-export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
-date
-predef sweep --grid configs/sweeps/verdict_tuned_residual.yaml
-date
+exec bash "$(dirname "$0")/../worker.sh" configs/sweeps/verdict_tuned_residual.yaml "$@"
