@@ -21,8 +21,10 @@ settled fraction as IQM with 95 % stratified-bootstrap intervals, the worst max 
 T_j, the probability of improving on the tuned controller), ``OUT/figures/rl/`` (performance
 profiles, learning curves with IQM bands) and, in ``OUT/RL_RESULTS.md``, the part between
 ``<!-- predef report: begin -->`` and ``<!-- predef report: end -->`` (the same tables and the
-issue-12 target verdicts); ``--best DIR`` copies each task's best learned run (highest IQM
-normalised score over the evaluation episodes) to ``DIR/<task>/`` with its evaluation.
+issue-12 target verdicts); ``--best DIR`` copies each task's best learned run (fewest
+evaluation episodes ended early, then the largest fraction of Monte Carlo starts run to the
+end, then the highest mean normalised score: :func:`_best_key`) to ``DIR/<task>/`` with its
+evaluation.
 Statistics: :mod:`agents.experiments.stats`.
 """
 
@@ -277,17 +279,28 @@ def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:
     return [rel_path(f) for f in files]
 
 
+def _best_key(e: dict) -> tuple[int, float, float]:
+    """How ``--best`` ranks a run: (minus its evaluation episodes that ended early, the fraction
+    of its Monte Carlo starts that ran to the end, its mean normalised score), largest first.
+
+    An episode ended at a physical limit is a failure that the score alone can hide (a policy
+    that ends 6 % of the Monte Carlo starts at the current limit may still score 100 on the 20
+    evaluation episodes), so among the runs that never fail the score decides.
+    """
+    ended = int(np.sum(e["episodes"]["duration"] < FULL_EPISODE_S - 1e-9))
+    return (-ended, float(np.mean(np.isfinite(e["mc_max_error"]))),
+            float(np.mean(e["episodes"]["normalized_score"])))
+
+
 def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
     lines = []
     for task in RL_TASKS:
-        # fewest episodes ended early first (the score alone rewards ending early), then the score
-        cands = [(-int(np.sum(e["episodes"]["duration"] < FULL_EPISODE_S - 1e-9)),
-                  float(np.mean(e["episodes"]["normalized_score"])), run, e)
-                 for r in rows if r.task == task and r.learned for run, e in zip(r.runs, r.evals)]
+        cands = [_best_key(e) + (run,) for r in rows if r.task == task and r.learned
+                 for run, e in zip(r.runs, r.evals)]
         if not cands:
             lines.append(f"* {short_task(task)}: no learned run yet")
             continue
-        neg_ended, score, run, _ = max(cands, key=lambda c: (c[0], c[1]))
+        neg_ended, mc_full, score, run = max(cands, key=lambda c: c[:3])
         dest = best_root / short_task(task)
         if dest.exists():
             shutil.rmtree(dest)
@@ -302,7 +315,8 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
                      f"({run.agent}, seed "
                      f"{run.seed}, {run.timesteps} env steps of a {run.budget} budget), mean "
                      f"normalised score {score:.1f} over the 20 evaluation episodes, {-neg_ended} "
-                     "of them ended early")
+                     f"of them ended early; {100 * mc_full:.1f} % of the Monte Carlo starts run to "
+                     "the end")
     return lines
 
 

@@ -207,3 +207,45 @@ def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
     assert verdict == "met" and "no clear difference" in text  # above, inside the interval
     ppo.evals[1]["episodes"]["normalized_score"][:] = 101.0
     assert rep.targets(rows, st)[2][1] == "not met"
+
+
+def test_best_run_is_one_that_never_ends_early_before_the_highest_score():
+    """``--best`` ranks by evaluation episodes ended early, then by the Monte Carlo starts run to
+    the end, then by the score: a run that scores highest but ends Monte Carlo starts at a
+    limit (inf max error) loses to one that runs every start to the end."""
+    def ev(scores, ended=0, mc_inf=0):
+        dur = np.full(len(scores), 40.0)
+        dur[:ended] = 3.0
+        return {"episodes": {"normalized_score": np.asarray(scores, float), "duration": dur},
+                "mc_max_error": np.array([np.inf] * mc_inf + [0.004] * (10 - mc_inf))}
+
+    precise_but_fails = ev([100.2] * 4, mc_inf=1)
+    never_fails = ev([99.8] * 4)
+    ends_an_episode = ev([101.0] * 4, ended=1)
+    ranked = sorted([precise_but_fails, never_fails, ends_an_episode], key=rep._best_key,
+                    reverse=True)
+    assert ranked == [never_fails, precise_but_fails, ends_an_episode]
+    assert rep._best_key(never_fails) == (0, 1.0, pytest.approx(99.8))
+
+
+def test_report_best_folder_skips_a_run_that_fails_monte_carlo_starts(synthetic):
+    """The synthetic ppo_s0 gets the top score but two of its 10 Monte Carlo starts end early:
+    the best folder holds another seed's run, and its line says so."""
+    run = synthetic / "learned" / "ppo_s0"
+    mc = json.loads((run / "montecarlo" / "summary.json").read_text())
+    mc["max_abs_error_after_T"] = [float("inf")] * 2 + [0.005] * (N_MC - 2)
+    (run / "montecarlo" / "summary.json").write_text(json.dumps(mc))
+    with (run / "evaluation" / "episodes.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        r["return"] = _anchor(V0, 100.0)
+    with (run / "evaluation" / "episodes.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    docs = synthetic / "docs"
+    docs.mkdir()
+    text = rep.report([synthetic / "learned"], docs, synthetic / "analytic", synthetic / "best",
+                      compute=False, reps=20)
+    line = next(x for x in text.splitlines() if x.startswith("* QuantizedElectromechRL-v0:"))
+    assert "ppo_s0" not in line and "100.0 % of the Monte Carlo starts run to the end" in line
