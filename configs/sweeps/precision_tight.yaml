@@ -6,7 +6,7 @@
 # tracking term is 100 min(e^2, (0.1 rad)^2), the same 1 per step as RL-v0's for |e| >= 0.1 rad
 # but 100 times steeper below (0.04 per step at 0.02 rad, 0.01 at 0.01 rad), and the band bonus
 # is paid within 0.005 rad; the worst step cost, and so the end penalty, stays 1.11. Evaluation
-# on RL-v0's own reward (eval_env_overrides.reward), as in the precision grid. 3 seeds, 2M env
+# on RL-v0's own reward (eval_env_overrides.reward), as in the precision grid. 5 seeds, 2M env
 # steps, the verdict grid's evaluation and plateau rule. Rows "ppo_res (precision_tight)".
 #   bash results/rl/worker.sh configs/sweeps/precision_tight.yaml   (one per core)
 study: precision_tight
@@ -31,4 +31,4 @@ blocks:
     task: [predef_env/QuantizedElectromechRL-v0]
     base: [paper]
     timesteps: 2000000
-    seed: [0, 1, 2]
+    seed: [0, 1, 2, 3, 4]
