@@ -9,5 +9,9 @@ predef report --results results/rl/verdict --results results/rl/verdict2 \
     --results results/rl/precision --results results/rl/precision_wide \
     --results results/rl/precision_wide_select --results results/rl/precision_wide_select_precise \
     --results results/rl/precision_finetune --results results/rl/precision_residual \
-    --results results/rl/robust_select --results results/rl/verdict_tuned2 --results results/rl/short \
+    --results results/rl/robust_select --results results/rl/verdict_tuned2 \
+    --results results/rl/precision_tight --results results/rl/precision_tight_finetune \
+    --results results/rl/precision_tight_residual_tuned --results results/rl/verdict_tuned3 \
+    --results results/rl/precision_tight_finetune_tuned --results results/rl/robust_tight \
+    --results results/rl/short \
     --out docs --best results/rl/best --quiet
