@@ -4,10 +4,11 @@
 
 For every RL-v0 PPO run (final and best model) of the grids in ``FOLDERS`` (precision,
 precision_wide, precision_wide_select(_precise), precision_finetune, precision_residual, the
-precision_tight grids, verdict2 and verdict_tuned_residual), from its stored ``montecarlo/`` (``predef montecarlo --n 1000 --seed 0``, as ``predef report``
-made it): the fraction settled by T_j, the median and worst max |e| after T_j over the 1000
-starts, the fraction at or under 0.01 rad, and the same inside the RL id's training box
-|x_i(0)| <= 1 (x(0) ~ U(-1, 1)^3) with the smallest ||x(0)|| of a start that did not settle.
+precision_tight grids, verdict2 and verdict_tuned_residual), from its stored ``montecarlo/``
+(``predef montecarlo --n 1000 --seed 0``, as ``predef report`` made it): the fraction settled
+by T_j, the median and worst max |e| after T_j over the 1000 starts, the fraction at or under
+0.01 rad, and the same inside the RL id's training box |x_i(0)| <= 1 (x(0) ~ U(-1, 1)^3) with
+the smallest ||x(0)|| of a start that did not settle.
 """
 
 from __future__ import annotations
