@@ -25,7 +25,7 @@ from pathlib import Path
 from predef_env.config import ConfigError
 
 __all__ = ["PROJECT_ROOT", "CONFIG_DIR", "CONFIG_KINDS", "resolve_config", "portable_path",
-           "shipped_configs"]
+           "rel_path", "shipped_configs"]
 
 
 def _project_root() -> Path:
@@ -88,6 +88,16 @@ def resolve_config(spec: str | os.PathLike, kind: str = "run",
             raise ConfigError(f"{what} {text!r} is a directory, not a YAML file")
     raise ConfigError(f"{what} {text!r} not found (a YAML path, or a shipped {kind} config: "
                       f"{shipped_configs(kind)})")
+
+
+def rel_path(path: str | os.PathLike) -> str:
+    """``path`` resolved and made relative to :data:`PROJECT_ROOT` (for tables, logs and grid
+    points), or the resolved absolute path of a file outside the project."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(PROJECT_ROOT))
+    except ValueError:
+        return str(p)
 
 
 def portable_path(path: str | os.PathLike) -> str:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.paths import CONFIG_DIR, PROJECT_ROOT
+from agents.paths import CONFIG_DIR, PROJECT_ROOT, rel_path
 from predef_env.config import ConfigError
 
 __all__ = ["RL_TASKS", "ANALYTIC", "EPISODES", "MC_STARTS", "SEED", "FULL_EPISODE_S", "IAE_CAP",
@@ -57,13 +57,6 @@ class PolicyRun:
 
 def short_task(task: str) -> str:
     return task.split("/")[-1]
-
-
-def rel_path(path: Path) -> str:
-    try:
-        return str(Path(path).resolve().relative_to(PROJECT_ROOT))
-    except ValueError:
-        return str(path)
 
 
 def _agent_name(resolved: dict[str, Any]) -> str:

@@ -37,7 +37,7 @@ from agents.cli import command
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, normalise_url, open_storage, open_study
 from agents.learning.config import ALGOS, DEFAULT_TRAIN_DIR, load_train_config
 from agents.outputs import dumps_json
-from agents.paths import CONFIG_DIR, PROJECT_ROOT
+from agents.paths import CONFIG_DIR, rel_path
 from predef_env.config import ConfigError, dump_yaml, load_yaml
 
 __all__ = ["tune", "SEARCH_SPACES", "SAMPLERS", "PRUNERS", "TASK_RUN_CONFIGS", "task_run_config",
@@ -201,14 +201,6 @@ def tuned_config_path(algo: str, residual: bool, env_id: str | None, controller:
     return TUNED_DIR / f"{name}_{task}.yaml"
 
 
-def _rel(path: str | Path) -> str:
-    p = Path(path).resolve()
-    try:
-        return str(p.relative_to(PROJECT_ROOT))
-    except ValueError:
-        return str(p)
-
-
 # --- the library function ------------------------------------------------------------------------
 def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
          residual: bool = False, env_id: str | None = None, storage: str | None = None,
@@ -255,8 +247,8 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
     config_out = Path(config_out) if config_out is not None else tuned_config_path(
         algo, residual, env_id, controller)
     record = {"command": "tune", "algo": algo, "residual": bool(residual), "env": env_id,
-              "timesteps": timesteps, "config": _rel(cfg["config_path"]),
-              "controller": _rel(controller) if controller else None}
+              "timesteps": timesteps, "config": rel_path(cfg["config_path"]),
+              "controller": rel_path(controller) if controller else None}
     if storage is not None:  # remote: check it before anything is written here
         store = open_storage(storage, out / LOCAL_STUDY_FILE)
         the_study, _ = open_study(store, study, record, sampler=SAMPLERS[sampler](seed),
@@ -354,11 +346,11 @@ def _write_tuned_config(study: Any, algo: str, cfg: Mapping[str, Any], run_confi
     data = load_yaml(cfg["config_path"])
     for dotted, value in {**overrides, **best.user_attrs.get("overrides", {})}.items():
         _set_dotted(data, dotted, value)
-    data["run_config"] = _rel(run_config if run_config is not None else cfg["run_config"])
+    data["run_config"] = rel_path(run_config if run_config is not None else cfg["run_config"])
     if controller is not None:
-        data["controller"] = _rel(controller)
+        data["controller"] = rel_path(controller)
     elif isinstance(data.get("controller"), str):
-        data["controller"] = _rel(cfg["controller"])
+        data["controller"] = rel_path(cfg["controller"])
     data["description"] = (f"{data.get('description', algo)}; tuned: study {study.study_name!r} "
                            f"trial {best.number}, mean eval return {best.value:.6g}")
     where = "" if storage is None else f" --storage {_redacted(storage)}"
