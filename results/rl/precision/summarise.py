@@ -29,6 +29,7 @@ FOLDERS = {"precision": RL / "precision" / "RL-v0", "precision_wide": RL / "prec
            "precision_tight_finetune": RL / "precision_tight_finetune" / "RL-v0",
            "precision_tight_residual_tuned": RL / "precision_tight_residual_tuned" / "RL-v0",
            "precision_tight_finetune_tuned": RL / "precision_tight_finetune_tuned" / "RL-v0",
+           "precision_tight_finetune_tuned_slow": RL / "precision_tight_finetune_tuned_slow" / "RL-v0",
            "verdict2": RL / "verdict2" / "RL-v0",
            "verdict_tuned_residual": RL / "verdict_tuned_residual" / "RL-v0"}
 AGENTS = ("ppo", "ppo_res", "ppo_res_tuned")
