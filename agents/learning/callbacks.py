@@ -248,12 +248,16 @@ class StopOnPlateau(BaseCallback):
     the parent's ``best_mean_reward`` with the best seen so far; an improvement resets the
     clock (in env steps, ``model.num_timesteps``). ``after`` (another after-eval callback,
     e.g. :class:`ReportToTrial`) runs first and can stop training itself. ``stopped_at`` is
-    the env step at which the plateau ended the run (None while it has not).
+    the env step at which the plateau ended the run (None while it has not). ``min_steps``: no
+    stop before that many env steps (a run whose curve is flat at the bottom because it has not
+    started learning yet gets that long).
     """
 
-    def __init__(self, patience_steps: int, after: BaseCallback | None = None, verbose: int = 0):
+    def __init__(self, patience_steps: int, after: BaseCallback | None = None, verbose: int = 0,
+                 min_steps: int = 0):
         super().__init__(verbose)
         self.patience_steps = int(patience_steps)
+        self.min_steps = int(min_steps)
         self.after = after
         self.best = -float("inf")
         self.best_step = 0
@@ -270,7 +274,8 @@ class StopOnPlateau(BaseCallback):
         best = float(self.parent.best_mean_reward)
         if best > self.best:
             self.best, self.best_step = best, self.num_timesteps
-        if self.num_timesteps - self.best_step >= self.patience_steps:
+        if (self.num_timesteps - self.best_step >= self.patience_steps
+                and self.num_timesteps >= self.min_steps):
             self.stopped_at = self.num_timesteps
             if self.verbose:
                 print(f"plateau: no better evaluation for {self.num_timesteps - self.best_step} "

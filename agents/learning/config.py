@@ -45,7 +45,7 @@ _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 _SCRATCH_KEYS = ("u_limit", "hyperparams")
 _RESIDUAL_KEYS = ("scale", "include_base_action_in_obs", "base_obs_scale", "clip_base", "zero_init",
                   "log_std_init", "noise_std", "warmup_steps", "hyperparams")
-_EVAL_KEYS = ("freq", "n_episodes", "seeds", "plateau_fraction")
+_EVAL_KEYS = ("freq", "n_episodes", "seeds", "plateau_fraction", "plateau_min_steps")
 _INIT_FROM_KEYS = ("run", "which")
 
 
@@ -114,6 +114,11 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
                              or not 0.0 < frac <= 1.0):
         raise ConfigError(f"train config {path}: eval.plateau_fraction must be a number in (0, 1] "
                           f"(the flat share of the budget that ends a run) or null, got {frac!r}")
+    min_steps = cfg["eval"].get("plateau_min_steps")
+    if min_steps is not None and (isinstance(min_steps, bool) or not isinstance(min_steps, (int, float))
+                                  or not 0 <= min_steps < float("inf")):
+        raise ConfigError(f"train config {path}: eval.plateau_min_steps must be an integer >= 0 "
+                          f"(env steps before the plateau rule may end a run) or null, got {min_steps!r}")
     base_dir = path.resolve().parent
     cfg["init_from"] = _init_from(cfg.get("init_from"), path, base_dir)
     run_config = cfg.get("run_config") or DEFAULT_RUN_CONFIG

@@ -223,7 +223,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     if ev.get("plateau_fraction"):  # issue 12: a run ends when its eval curve is flat that long
         from agents.learning.callbacks import StopOnPlateau
 
-        plateau = StopOnPlateau(int(float(ev["plateau_fraction"]) * timesteps), after=callback_after_eval)
+        plateau = StopOnPlateau(int(float(ev["plateau_fraction"]) * timesteps), after=callback_after_eval,
+                                min_steps=int(ev.get("plateau_min_steps") or 0))
         callback_after_eval = plateau
     callbacks = [
         BatchedEvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),

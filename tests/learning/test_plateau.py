@@ -27,3 +27,21 @@ def test_flat_evaluation_curve_ends_the_run_early(tmp_path):
 def test_plateau_fraction_outside_0_1_is_refused(bad):
     with pytest.raises(ConfigError, match="plateau_fraction"):
         load_train_config("ppo", None, {"eval.plateau_fraction": bad})
+
+
+def test_plateau_min_steps_holds_the_stop_back(tmp_path):
+    from agents.learning.training import train
+
+    # the same exactly flat curve as above: without min_steps it stops by 500 steps
+    overrides = {**TINY, **TINY_ALGO["sac"], "residual.warmup_steps": 10_000,
+                 "eval.plateau_fraction": 0.1, "eval.plateau_min_steps": 1500}
+    summary = train("sac", residual=True, timesteps=3000, seed=0, out=tmp_path / "run",
+                    progress_bar=False, overrides=overrides)
+    assert summary["stopped_by"] == "plateau"
+    assert 1500 <= summary["timesteps"] <= 1600
+
+
+@pytest.mark.parametrize("bad", [-1, "a million", True, float("inf")])
+def test_plateau_min_steps_outside_its_range_is_refused(bad):
+    with pytest.raises(ConfigError, match="plateau_min_steps"):
+        load_train_config("ppo", None, {"eval.plateau_min_steps": bad})
