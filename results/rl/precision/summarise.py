@@ -4,7 +4,8 @@
 
 For every RL-v0 PPO run (final and best model) of the grids in ``FOLDERS`` (precision,
 precision_wide, precision_wide_select(_precise), precision_finetune, precision_residual, the
-precision_tight grids, verdict2 and verdict_tuned_residual), from its stored ``montecarlo/``
+precision_tight grids (precision_tight_patient among them), verdict2 and verdict_tuned_residual),
+from its stored ``montecarlo/``
 (``predef montecarlo --n 1000 --seed 0``, as ``predef report`` made it): the fraction settled
 by T_j, the median and worst max |e| after T_j over the 1000 starts, the fraction at or under
 0.01 rad, and the same inside the RL id's training box |x_i(0)| <= 1 (x(0) ~ U(-1, 1)^3) with
@@ -26,6 +27,7 @@ FOLDERS = {"precision": RL / "precision" / "RL-v0", "precision_wide": RL / "prec
            "precision_finetune": RL / "precision_finetune" / "RL-v0",
            "precision_residual": RL / "precision_residual" / "RL-v0",
            "precision_tight": RL / "precision_tight" / "RL-v0",
+           "precision_tight_patient": RL / "precision_tight_patient" / "RL-v0",
            "precision_tight_finetune": RL / "precision_tight_finetune" / "RL-v0",
            "precision_tight_residual_tuned": RL / "precision_tight_residual_tuned" / "RL-v0",
            "precision_tight_finetune_tuned": RL / "precision_tight_finetune_tuned" / "RL-v0",
