@@ -34,7 +34,7 @@ residual:
 init_from: null
 config_path: configs/train/tuned/ppo_QuantizedElectromechRL-Robust-v0.yaml
 residual_agent: false
-seed: 0
+seed: 4
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy

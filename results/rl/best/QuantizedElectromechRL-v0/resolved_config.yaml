@@ -6,11 +6,11 @@ n_envs: 64
 env_overrides:
   t_final: 25.0
   reward:
-    tracking_weight: 1.0
-    error_clip: 1.0
+    tracking_weight: 100.0
+    error_clip: 0.1
     effort_weight: 0.01
     effort_scale: 14953.296631697473
-    band: 0.01
+    band: 0.005
     band_bonus: 0.1
     divergence_penalty: remaining
 eval_env_overrides:
@@ -33,11 +33,12 @@ eval:
   freq: 40000
   n_episodes: 5
   plateau_fraction: 0.2
+  plateau_min_steps: 1000000
 checkpoint_freq: 100000
 checkpoint_keep: 2
 torch_threads: 1
 scratch:
-  u_limit: null
+  u_limit: 10000.0
 residual:
   scale: 8000.0
   clip_base: true
@@ -46,9 +47,11 @@ residual:
   log_std_init: -1.6
   warmup_steps: 4096
   hyperparams: {}
+init_from: null
 config_path: configs/train/ppo.yaml
-residual_agent: false
-seed: 2
+controller: configs/controller/paper.yaml
+residual_agent: true
+seed: 5
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
@@ -71,7 +74,7 @@ hyperparams_resolved:
       - 64
       - 64
     activation_fn: tanh
-    log_std_init: -1.0
+    log_std_init: -1.6
 env_resolved:
   plant: dawson1994
   quantizer:
@@ -103,11 +106,11 @@ env_resolved:
   - 53.33333333333333
   - 299.0659326339495
   reward:
-    tracking_weight: 1.0
-    error_clip: 1.0
+    tracking_weight: 100.0
+    error_clip: 0.1
     effort_weight: 0.01
     effort_scale: 14953.296631697473
-    band: 0.01
+    band: 0.005
     band_bonus: 0.1
     divergence_penalty: remaining
   normalize_obs: false
@@ -192,5 +195,46 @@ versions:
   stable_baselines3: 2.9.2
   torch: 2.13.0+cpu
   gymnasium: 1.4.0
-u_limit_resolved: 1.0
+controller_resolved:
+  m: 3
+  p: 0.07
+  predefined_time: 20.0
+  a:
+  - 1.0
+  - 2.0
+  - 2.0
+  d:
+  - 0.001
+  - 0.01
+  - 0.01
+  lambda:
+  - 1.0
+  - 0.07
+  - 0.01
+  eta_hat0:
+  - 4.0
+  - 2.0
+  - 3.0
+  rho: 0.96
+  rbf:
+    n_centres: 6
+    low: -2.0
+    high: 2.0
+    width: 2.0
+  dt: 0.01
+  reference:
+    kind: sine
+    amplitude: 1.0
+    omega: 1.0
+    phase: 0.0
+    offset: 0.0
+  epsilon: 0.001
+  zeta_m_switch: true
+  x1_includes_eta: false
+  eta_scheme: semi_implicit
+residual_resolved:
+  scale: 8000.0
+  include_base_action_in_obs: false
+  base_obs_scale: 14953.296631697473
+  clip_base: true
 backend: sb3
