@@ -5,7 +5,8 @@
 and writes ``table.md`` and ``table.csv`` (one row per policy, columns
 :data:`COMPARE_COLUMNS`: means of IAE (rad s), RMSE (rad), max |e| after T_j (rad), control
 energy ((rad/s^3)^2 s), peak |u| (rad/s^3), switches; the median settling time (s); the
-settled and diverged fractions), each policy's ``<label>/summary.json`` and
+settled, diverged and ended-early fractions: an episode ends early at a physical limit of an RL
+id or at a divergence), each policy's ``<label>/summary.json`` and
 ``<label>/episodes.csv``, and ``error.png``/``control.png`` of the first episode
 (:func:`agents.experiments.plots.plot_compare`).
 """
@@ -28,7 +29,7 @@ from agents.experiments.evaluate import (
 from agents.experiments.plots import plot_compare
 from agents.outputs import check_run_dir, run_directory, write_csv, write_json
 from agents.policy import policy_label, split_label
-from agents.run_config import RunConfig
+from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "compare_markdown",
     "format_value",
     "diverged_fraction",
+    "ended_early_fraction",
     "TRUNCATED_METRICS",
 ]
 
@@ -52,6 +54,9 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
     ("peak|u| [rad/s^3]", "peak_abs_u", "mean", ".3g"),
     ("switches", "quantizer_switches", "mean", ".0f"),
     ("diverged", "diverged", "mean", ".0%"),
+    # the share of episodes shorter than the run config's t_final (a physical limit or a
+    # divergence ended them): their time integrals cover only what they ran
+    ("ended early", "ended_early", "mean", ".0%"),
 )
 
 
@@ -87,12 +92,17 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
     if len(set(labels)) != len(labels):
         raise ConfigError(f"policy labels must be unique, got {labels}; use LABEL=SPEC")
     rows, trajs, files = [], {}, []
+    env = make_env(run_cfg)
+    full_s = env.unwrapped.n_steps * env.unwrapped.dt
+    env.close()
     for spec, label in zip(policies, labels):
         summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True,
                                                     batched, progress)
         trajs[label] = first
+        ended = sum(float(r["duration"]) < full_s - 1e-9 for r in ep_rows) / max(len(ep_rows), 1)
+        stats = {**summary, "ended_early": {"mean": ended}}
         rows.append({"policy": label, "policy_spec": split_label(spec)[1],
-                     **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
+                     **{col: stats[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
                      "IAE cvar10": summary["iae"]["cvar10"]})
         files.append((label, ep_rows, summary))
     if out is not None:
@@ -110,8 +120,8 @@ def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int
                      config: str | None, band: float) -> str:
     """The compare table as Markdown (columns of :data:`COMPARE_COLUMNS`).
 
-    Time integrals and counts of a policy with diverged episodes are marked with a dagger:
-    a diverged episode ends early, so they cover only the time until divergence.
+    Time integrals and counts of a policy with episodes that diverged or ended early are marked
+    with a dagger: they cover only the time until the episode ended.
     """
     head = ["policy"] + [c.replace("|", "\\|") for c, *_ in COMPARE_COLUMNS]
     lines = [f"<!-- config {config}, {episodes} episodes, seed {seed}, band {band:g} rad; means over "
@@ -119,7 +129,7 @@ def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     any_div = False
     for r in rows:
-        div = diverged_fraction(r) > 0
+        div = diverged_fraction(r) > 0 or ended_early_fraction(r) > 0
         any_div |= div
         cells = [str(r["policy"]).replace("|", "\\|")]
         cells += [format_value(r[c], f) + ("†" if div and key in TRUNCATED_METRICS else "")
@@ -127,8 +137,8 @@ def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int
         lines.append("| " + " | ".join(cells) + " |")
     if any_div:
         lines.append("")
-        lines.append("† some episodes diverged (episode ended early): this value covers only the "
-                     "time until divergence.")
+        lines.append("† some episodes diverged or ended early (at a physical limit): this value "
+                     "covers only the time until the episode ended.")
     return "\n".join(lines) + "\n"
 
 
@@ -138,6 +148,12 @@ TRUNCATED_METRICS = frozenset({"iae", "rmse", "control_energy", "quantizer_switc
 
 def diverged_fraction(row: Mapping[str, Any]) -> float:
     col = next(c for c, key, *_ in COMPARE_COLUMNS if key == "diverged")
+    return float(row.get(col, 0.0))
+
+
+def ended_early_fraction(row: Mapping[str, Any]) -> float:
+    """The share of a compare row's episodes shorter than the run config's t_final."""
+    col = next(c for c, key, *_ in COMPARE_COLUMNS if key == "ended_early")
     return float(row.get(col, 0.0))
 
 

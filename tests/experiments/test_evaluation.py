@@ -286,6 +286,23 @@ def test_compare_cli(run_yaml: Path, tmp_path: Path, capsys) -> None:
     assert "analytic" in capsys.readouterr().out
 
 
+def test_compare_counts_episodes_ended_at_a_limit(tmp_path: Path) -> None:
+    """On an RL id the tuned controller drives the current limit, which ends its episodes (not
+    a divergence): the table says so, and daggers its truncated time integrals."""
+    from agents.experiments.compare import compare_markdown, ended_early_fraction
+
+    task = ROOT / "configs" / "tasks" / "QuantizedElectromechRL-v0.yaml"
+    rows = compare(task, [f"tuned={ROOT / 'configs' / 'controller' / 'tuned.yaml'}",
+                          f"oracle={ROOT / 'configs' / 'controller' / 'oracle.yaml'}"], None, 3, 0)
+    by = {r["policy"]: r for r in rows}
+    assert ended_early_fraction(by["tuned"]) > 0 and by["tuned"]["diverged"] == 0
+    assert ended_early_fraction(by["oracle"]) == 0
+    md = compare_markdown(rows, 3, 0, str(task), 0.05)
+    tuned_line = next(line for line in md.splitlines() if line.startswith("| tuned |"))
+    oracle_line = next(line for line in md.splitlines() if line.startswith("| oracle |"))
+    assert "†" in tuned_line and "†" not in oracle_line and "ended early" in md
+
+
 # ---------------------------------------------------------------------------------- robustness
 
 
