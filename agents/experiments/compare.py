@@ -29,7 +29,7 @@ from agents.experiments.evaluate import (
 from agents.experiments.plots import plot_compare
 from agents.outputs import check_run_dir, run_directory, write_csv, write_json
 from agents.policy import policy_label, split_label
-from agents.run_config import RunConfig, make_env
+from agents.run_config import RunConfig
 from predef_env.config import ConfigError
 
 __all__ = [
@@ -92,17 +92,12 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
     if len(set(labels)) != len(labels):
         raise ConfigError(f"policy labels must be unique, got {labels}; use LABEL=SPEC")
     rows, trajs, files = [], {}, []
-    env = make_env(run_cfg)
-    full_s = env.unwrapped.n_steps * env.unwrapped.dt
-    env.close()
     for spec, label in zip(policies, labels):
         summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True,
                                                     batched, progress)
         trajs[label] = first
-        ended = sum(float(r["duration"]) < full_s - 1e-9 for r in ep_rows) / max(len(ep_rows), 1)
-        stats = {**summary, "ended_early": {"mean": ended}}
         rows.append({"policy": label, "policy_spec": split_label(spec)[1],
-                     **{col: stats[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
+                     **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
                      "IAE cvar10": summary["iae"]["cvar10"]})
         files.append((label, ep_rows, summary))
     if out is not None:

@@ -95,6 +95,7 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
         x0 = list(run_cfg.x0)
     rows, names, first = [], [], None
     scored = run_cfg.env_id in reference_returns()["tasks"]
+    full_s = env.unwrapped.n_steps * env.unwrapped.dt
     seeds = episode_seeds(seed, episodes)
     if batched if batched is not None else batched_by_default(spec):
         from agents.experiments.batch import run_episodes_batched  # noqa: PLC0415  (imports this module)
@@ -106,6 +107,11 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
     for i, (s, traj) in enumerate(zip(seeds, trajs)):
         bar.update(1)
         met = traj.metrics(run_cfg.band)
+        # an episode shorter than t_final ended at a physical limit (RL ids) or diverged: it
+        # did not stay in the band to the end, whatever its record up to then shows
+        met["ended_early"] = bool(met["duration"] < full_s - 1e-9)
+        if met["ended_early"]:
+            met["settled_by_T"] = False
         if scored:  # an RL id: the D4RL-style score of the episode return
             met["normalized_score"] = normalized_score(run_cfg.env_id, met["return"])
         names = list(met)
@@ -143,7 +149,9 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
 
     Returns the summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
     :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
-    the mean of ``settled_by_T`` is the settled fraction), plus ``n_episodes``, ``policy``,
+    the mean of ``settled_by_T`` is the settled fraction) and ``ended_early`` (an episode
+    shorter than t_final: ended at a physical limit or diverged; it counts as not settled),
+    plus ``n_episodes``, ``policy``,
     ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
     ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
     """

@@ -297,6 +297,8 @@ def test_compare_counts_episodes_ended_at_a_limit(tmp_path: Path) -> None:
     by = {r["policy"]: r for r in rows}
     assert ended_early_fraction(by["tuned"]) > 0 and by["tuned"]["diverged"] == 0
     assert ended_early_fraction(by["oracle"]) == 0
+    # an episode ended at the limit does not count as settled, whatever it did before
+    assert by["tuned"]["settled by T_j"] <= 1 - ended_early_fraction(by["tuned"]) + 1e-12
     md = compare_markdown(rows, 3, 0, str(task), 0.05)
     tuned_line = next(line for line in md.splitlines() if line.startswith("| tuned |"))
     oracle_line = next(line for line in md.splitlines() if line.startswith("| oracle |"))
