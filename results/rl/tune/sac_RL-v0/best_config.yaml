@@ -1,4 +1,4 @@
-# Tuned by predef tune (study sac_rl_v0_i12, trial 0 of 4, value 178.55)
+# Tuned by predef tune (study sac_rl_v0_i12, trial 0 of 12, value 178.55)
 # params: {"train_freq": 2, "gradient_steps_per_step": 2, "gamma": 0.99, "learning_rate": 0.0003860866271460546, "batch_size": 128, "buffer_size": 100000, "tau": 0.005, "net_arch": "medium", "u_limit": 10000.0}
 algo: sac
 description: 'SAC, from scratch (u = u_limit a) or residual (u = u_base + scale a);
