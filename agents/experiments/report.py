@@ -206,6 +206,12 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
         run_ci = _run_interval(top_run[3])
         overlap = ("; the run's interval overlaps the analytic one's: no clear difference"
                    if run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high else "")
+        if top_run[3].size >= 2:  # rliable's P(X > Y) on the same episodes: 0.5 is a tie
+            from agents.experiments import stats
+
+            poi = stats.probability_of_improvement(top_run[3][None, :], top.matrix("normalized_score"),
+                                                   2000)
+            overlap += f"; P(run's score > {top.agent}'s) {poi.format('.2f')}"
         out.append((t3, "met" if top_run[2] > a_iqm else "not met",
                     f"best run {top_run[0]} seed {top_run[1]}: IQM "
                     f"{run_ci.format('.2f') if run_ci is not None else f'{top_run[2]:.2f}'} against "

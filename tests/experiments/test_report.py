@@ -202,6 +202,7 @@ def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
     verdict, text = rep.targets(rows, st)[2][1:]
     assert verdict == "met" and "ppo seed 1: IQM 103.50 [103.00, 104.00]" in text
     assert "(oracle) 101.50 [101.00, 102.00]" in text and "no clear difference" not in text
+    assert "P(run's score > oracle's) 1.00" in text  # every episode above every oracle episode
     ppo.evals[1]["episodes"]["normalized_score"][:] = [101.8, 102.2, 101.9, 102.1]
     verdict, text = rep.targets(rows, st)[2][1:]
     assert verdict == "met" and "no clear difference" in text  # above, inside the interval
