@@ -1,6 +1,5 @@
 algo: ppo
-description: 'PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a);
-  tuned: study ''ppo_rl_robust_v0_i12'' trial 10, mean eval return 186.943'
+description: PPO, from scratch (u = u_limit a) or residual (u = u_base + scale a)
 run_config: configs/tasks/QuantizedElectromechRL-Robust-v0.yaml
 n_timesteps: 60000
 n_envs: 64
@@ -18,6 +17,7 @@ eval:
   freq: 40000
   n_episodes: 5
   plateau_fraction: 0.2
+  plateau_min_steps: 1000000
 checkpoint_freq: 100000
 checkpoint_keep: 2
 torch_threads: 1
@@ -32,22 +32,23 @@ residual:
   warmup_steps: 4096
   hyperparams: {}
 init_from: null
-config_path: configs/train/tuned/ppo_QuantizedElectromechRL-Robust-v0.yaml
-residual_agent: false
-seed: 4
+config_path: configs/train/ppo.yaml
+controller: configs/controller/oracle.yaml
+residual_agent: true
+seed: 2
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
-  n_steps: 16
-  batch_size: 512
+  n_steps: 64
+  batch_size: 1024
   n_epochs: 5
-  learning_rate: 0.002640090780705323
-  gamma: 0.95
+  learning_rate: 0.0003
+  gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
-  ent_coef: 3.854499994717601e-06
-  vf_coef: 0.46848573522523085
-  max_grad_norm: 0.3
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
   policy_kwargs:
     net_arch:
       pi:
@@ -57,7 +58,7 @@ hyperparams_resolved:
       - 64
       - 64
     activation_fn: tanh
-    log_std_init: -1.444243943471648
+    log_std_init: -1.6
 env_resolved:
   plant: dawson1994
   quantizer:
@@ -198,5 +199,24 @@ versions:
   stable_baselines3: 2.9.2
   torch: 2.13.0+cpu
   gymnasium: 1.4.0
-u_limit_resolved: 0.6687488549382717
+controller_resolved:
+  kind: oracle
+  plant: dawson1994
+  poles:
+  - -60.0
+  - -60.0
+  - -60.0
+  discrete_poles: null
+  integral: false
+  slope_feedforward: true
+  quantizer_error_feedback: 1.0
+  u_limit: 1.0e6
+  current_limit: auto
+  current_margin: 0.7
+  dt: 0.01
+residual_resolved:
+  scale: 8000.0
+  include_base_action_in_obs: false
+  base_obs_scale: 14953.296631697473
+  clip_base: true
 backend: sb3
