@@ -5,7 +5,7 @@ same 20 evaluation episodes (``predef evaluate`` 20 episodes, seed 0, as the rep
 
 Per model: its IQM, the episodes it scores above the oracle, the median per-episode difference
 and a 95 % bootstrap interval of that median (episodes resampled, 2000 times, seed 0), for the
-residuals on the oracle (robust_oracle_residual, robust_oracle_residual_gentle) and target 3's
+residuals on the oracle (robust_oracle_residual, _gentle, _tight) and target 3's
 best from-scratch run (robust_tight ppo_s0).
 """
 
@@ -20,7 +20,7 @@ from agents.experiments.stats import iqm
 
 RL = Path(__file__).resolve().parents[1]
 ORACLE = RL / "analytic" / "QuantizedElectromechRL-Robust-v0" / "oracle" / "evaluation" / "episodes.csv"
-FOLDERS = ("robust_oracle_residual", "robust_oracle_residual_gentle")
+FOLDERS = ("robust_oracle_residual", "robust_oracle_residual_gentle", "robust_oracle_residual_tight")
 
 
 def scores(path: Path) -> tuple[np.ndarray, list[str]]:
