@@ -15,5 +15,6 @@ predef report --results results/rl/verdict --results results/rl/verdict2 \
     --results results/rl/precision_tight_finetune_tuned --results results/rl/robust_tight \
     --results results/rl/precision_tight_finetune_tuned_slow \
     --results results/rl/precision_tight_patient --results results/rl/robust_oracle_residual \
-    --results results/rl/robust_oracle_residual_gentle --results results/rl/short \
+    --results results/rl/robust_oracle_residual_gentle \
+    --results results/rl/robust_oracle_residual_tight --results results/rl/short \
     --out docs --best results/rl/best --quiet
