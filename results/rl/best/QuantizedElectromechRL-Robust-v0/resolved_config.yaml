@@ -5,7 +5,23 @@ n_timesteps: 60000
 n_envs: 64
 env_overrides:
   t_final: 25.0
-eval_env_overrides: {}
+  reward:
+    tracking_weight: 100.0
+    error_clip: 0.1
+    effort_weight: 0.01
+    effort_scale: 14953.296631697473
+    band: 0.005
+    band_bonus: 0.1
+    divergence_penalty: remaining
+eval_env_overrides:
+  reward:
+    tracking_weight: 1.0
+    error_clip: 1.0
+    effort_weight: 0.01
+    effort_scale: 14953.296631697473
+    band: 0.05
+    band_bonus: 0.1
+    divergence_penalty: remaining
 obs_exclude:
 - t_over_T
 normalize:
@@ -17,7 +33,6 @@ eval:
   freq: 40000
   n_episodes: 5
   plateau_fraction: 0.2
-  plateau_min_steps: 1000000
 checkpoint_freq: 100000
 checkpoint_keep: 2
 torch_threads: 1
@@ -35,7 +50,7 @@ init_from: null
 config_path: configs/train/ppo.yaml
 controller: configs/controller/oracle.yaml
 residual_agent: true
-seed: 2
+seed: 4
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
@@ -103,11 +118,11 @@ env_resolved:
   - 53.33333333333333
   - 299.0659326339495
   reward:
-    tracking_weight: 1.0
-    error_clip: 1.0
+    tracking_weight: 100.0
+    error_clip: 0.1
     effort_weight: 0.01
     effort_scale: 14953.296631697473
-    band: 0.05
+    band: 0.005
     band_bonus: 0.1
     divergence_penalty: remaining
   normalize_obs: false
