@@ -204,14 +204,21 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
         best = max(learned_r, key=lambda r: st[(robust, r.agent)]["score"].point)
         b, a = st[(robust, best.agent)]["score"], st[(robust, top.agent)]["score"]
         run_ci = _run_interval(top_run[3])
-        overlap = ("; the run's interval overlaps the analytic one's: no clear difference"
-                   if run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high else "")
+        overlaps = run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high
+        poi = None
         if top_run[3].size >= 2:  # rliable's P(X > Y) on the same episodes: 0.5 is a tie
             from agents.experiments import stats
 
             poi = stats.probability_of_improvement(top_run[3][None, :], top.matrix("normalized_score"),
                                                    2000)
-            overlap += f"; P(run's score > {top.agent}'s) {poi.format('.2f')}"
+        p_text = f"P(run's score > {top.agent}'s) {poi.format('.2f')}" if poi is not None else ""
+        if overlaps and poi is not None and not poi.low <= 0.5 <= poi.high:
+            overlap = f"; the IQM intervals overlap, but {p_text} excludes a tie (0.5)"
+        elif overlaps:
+            overlap = "; the run's interval overlaps the analytic one's: no clear difference" + (
+                f"; {p_text}" if p_text else "")
+        else:
+            overlap = f"; {p_text}" if p_text else ""
         out.append((t3, "met" if top_run[2] > a_iqm else "not met",
                     f"best run {top_run[0]} seed {top_run[1]}: IQM "
                     f"{run_ci.format('.2f') if run_ci is not None else f'{top_run[2]:.2f}'} against "

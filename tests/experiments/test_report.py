@@ -205,7 +205,11 @@ def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
     assert "P(run's score > oracle's) 1.00" in text  # every episode above every oracle episode
     ppo.evals[1]["episodes"]["normalized_score"][:] = [101.8, 102.2, 101.9, 102.1]
     verdict, text = rep.targets(rows, st)[2][1:]
-    assert verdict == "met" and "no clear difference" in text  # above, inside the interval
+    # above, inside the interval, but every episode above the oracle's median ones: P excludes 0.5
+    assert verdict == "met" and "the IQM intervals overlap, but P(run's score > oracle's)" in text
+    ppo.evals[1]["episodes"]["normalized_score"][:] = [101.0, 102.0, 101.6, 101.6]
+    verdict, text = rep.targets(rows, st)[2][1:]
+    assert verdict == "met" and "no clear difference" in text  # above by 0.1, a tie
     ppo.evals[1]["episodes"]["normalized_score"][:] = 101.0
     assert rep.targets(rows, st)[2][1] == "not met"
 
