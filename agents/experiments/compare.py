@@ -141,15 +141,19 @@ def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int
 TRUNCATED_METRICS = frozenset({"iae", "rmse", "control_energy", "quantizer_switches"})
 
 
-def diverged_fraction(row: Mapping[str, Any]) -> float:
-    col = next(c for c, key, *_ in COMPARE_COLUMNS if key == "diverged")
+def _column(row: Mapping[str, Any], metric: str) -> float:
+    """A compare row's value of the column of ``metric`` (0 where the row lacks it)."""
+    col = next(c for c, key, *_ in COMPARE_COLUMNS if key == metric)
     return float(row.get(col, 0.0))
+
+
+def diverged_fraction(row: Mapping[str, Any]) -> float:
+    return _column(row, "diverged")
 
 
 def ended_early_fraction(row: Mapping[str, Any]) -> float:
     """The share of a compare row's episodes shorter than the run config's t_final."""
-    col = next(c for c, key, *_ in COMPARE_COLUMNS if key == "ended_early")
-    return float(row.get(col, 0.0))
+    return _column(row, "ended_early")
 
 
 # ---------------------------------------------------------------------------------- CLI

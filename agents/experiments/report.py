@@ -193,7 +193,7 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
     if not learned_r or not analytic_r:
         out.append((t3, "not yet measured", "no learned run on Robust-v0"))
     else:
-        from agents.experiments.stats import iqm
+        from agents.experiments.stats import iqm, probability_of_improvement
 
         # a policy is one run: its IQM over its own episodes; the analytic rows are one run each
         runs = [(r.agent, x.seed, iqm(m), m)
@@ -205,20 +205,14 @@ def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
         b, a = st[(robust, best.agent)]["score"], st[(robust, top.agent)]["score"]
         run_ci = _run_interval(top_run[3])
         overlaps = run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high
-        poi = None
+        overlap = "; the run's interval overlaps the analytic one's: no clear difference" if overlaps else ""
         if top_run[3].size >= 2:  # rliable's P(X > Y) on the same episodes: 0.5 is a tie
-            from agents.experiments import stats
-
-            poi = stats.probability_of_improvement(top_run[3][None, :], top.matrix("normalized_score"),
-                                                   2000)
-        p_text = f"P(run's score > {top.agent}'s) {poi.format('.2f')}" if poi is not None else ""
-        if overlaps and poi is not None and not poi.low <= 0.5 <= poi.high:
-            overlap = f"; the IQM intervals overlap, but {p_text} excludes a tie (0.5)"
-        elif overlaps:
-            overlap = "; the run's interval overlaps the analytic one's: no clear difference" + (
-                f"; {p_text}" if p_text else "")
-        else:
-            overlap = f"; {p_text}" if p_text else ""
+            poi = probability_of_improvement(top_run[3][None, :], top.matrix("normalized_score"), 2000)
+            p_text = f"P(run's score > {top.agent}'s) {poi.format('.2f')}"
+            if overlaps and not poi.low <= 0.5 <= poi.high:
+                overlap = f"; the IQM intervals overlap, but {p_text} excludes a tie (0.5)"
+            else:
+                overlap += f"; {p_text}"
         out.append((t3, "met" if top_run[2] > a_iqm else "not met",
                     f"best run {top_run[0]} seed {top_run[1]}: IQM "
                     f"{run_ci.format('.2f') if run_ci is not None else f'{top_run[2]:.2f}'} against "
