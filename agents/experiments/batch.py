@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from agents.experiments.evaluate import episode_seeds
 from agents.experiments.metrics import settling_time_batch
 from agents.experiments.rollout import Trajectory
+from agents.experiments.seeding import episode_seeds
 from agents.policy import load_policy
 from agents.run_config import RunConfig, env_settings, make_env
 from predef_env.config import ConfigError

@@ -30,15 +30,12 @@ for the chi_1 part, 1/s for Delta).
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from agents.cli import command
-from agents.outputs import dumps_json
 from predef_env.config import ConfigError
 
 __all__ = ["delta_terms", "residual_bound", "reaching_time_bound", "theorem1_bound",
@@ -180,7 +177,6 @@ def theorem1_bound(config: Any, u_min: float | None, eta_star: Sequence[float] |
     return out
 
 
-
 # ---------------------------------------------------------------------------------- run configs
 
 
@@ -232,22 +228,3 @@ def bound_for_run(config: str | Any, eta_star: Sequence[float] | None = None,
                            "band": run_cfg.band, "diverged": bool(traj.diverged),
                            "bound_holds": bool(err <= out["residual_bound"])}
     return out
-
-
-def _add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", required=True, help="run config YAML with a predefined-time "
-                                                   "controller (configs/*.yaml)")
-    p.add_argument("--eta-star", type=float, nargs="+", default=None, metavar="ETA",
-                   help="eta_s = ||xi_s*||^2 per step (default 0: the smallest Delta)")
-    p.add_argument("--approx-error", type=float, nargs="+", default=None, metavar="EPS",
-                   help="approximation error eps_s per step (default 0)")
-    p.add_argument("--measure", action="store_true",
-                   help="also run the config's episode from x0 and report max |e| after T_j")
-
-
-@command("bound", "Theorem 1's Delta, residual bound and settling-time bound of a run config "
-                  "(JSON)")(_add_args)
-def _run_bound(args: argparse.Namespace) -> int:
-    out = bound_for_run(args.config, args.eta_star, args.approx_error, args.measure)
-    print(dumps_json(out))
-    return 0

@@ -13,16 +13,12 @@ id or at a divergence), each policy's ``<label>/summary.json`` and
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.cli import command
 from agents.experiments.evaluate import (
-    add_batching,
-    add_optional_config_and_out,
     default_run_config,
     evaluate_episodes,
 )
@@ -154,24 +150,3 @@ def diverged_fraction(row: Mapping[str, Any]) -> float:
 def ended_early_fraction(row: Mapping[str, Any]) -> float:
     """The share of a compare row's episodes shorter than the run config's t_final."""
     return _column(row, "ended_early")
-
-
-# ---------------------------------------------------------------------------------- CLI
-
-
-def _add_compare(p: argparse.ArgumentParser) -> None:
-    add_optional_config_and_out(p)
-    p.add_argument("--policies", nargs="+", required=True, help="policy specs (LABEL=SPEC allowed)")
-    p.add_argument("--episodes", type=int, default=10, help="number of seeded episodes")
-    p.add_argument("--seed", type=int, default=0, help="master seed")
-    p.add_argument("--fixed-x0", action="store_true", help="start at the run config's x0")
-    add_batching(p)
-
-
-@command("compare", "compare policies on the same episodes: table.md/.csv and overlaid plots")(_add_compare)
-def _run_compare(args: argparse.Namespace) -> int:
-    rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0,
-                   args.batched, overwrite=args.overwrite, progress=not args.quiet)
-    run_cfg, path = default_run_config(args.config, args.policies)
-    print(compare_markdown(rows, args.episodes, args.seed, path, run_cfg.band), end="")
-    return 0

@@ -18,17 +18,15 @@ Units: t, T_j, settling times in s; e and the band in rad; u, Q(u) in rad/s^3 (u
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from agents.cli import add_out, command
+from agents.experiments.batch import run_episodes_batched
 from agents.experiments.metrics import summarize
 from agents.experiments.rollout import Trajectory, run_episode
+from agents.experiments.seeding import episode_seeds
 from agents.outputs import run_directory, write_csv, write_json
 from agents.policy import load_policy, policy_label, split_label
 from agents.progress import progress_bar
@@ -41,14 +39,6 @@ __all__ = ["episode_seeds", "evaluate", "evaluate_episodes", "LOW_IS_WORSE"]
 
 # Metrics for which a *low* value is the bad one (summaries take the worst and CVaR there).
 LOW_IS_WORSE = frozenset({"return", "settled_by_T", "normalized_score"})
-
-
-def episode_seeds(seed: int, n: int) -> list[int]:
-    """Per-episode seeds: the first word of each ``SeedSequence(seed).spawn(n)`` child.
-
-    Prefix-stable: the first k seeds do not depend on n.
-    """
-    return [int(c.generate_state(1, np.uint32)[0]) for c in np.random.SeedSequence(seed).spawn(n)]
 
 
 def _resolved(run_cfg: RunConfig, env: Any, config_path: str | None) -> dict[str, Any]:
@@ -98,7 +88,6 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
     full_s = env.unwrapped.n_steps * env.unwrapped.dt
     seeds = episode_seeds(seed, episodes)
     if batched if batched is not None else batched_by_default(spec):
-        from agents.experiments.batch import run_episodes_batched  # noqa: PLC0415  (imports this module)
 
         trajs = run_episodes_batched(run_cfg, policy, seeds, x0)
     else:
@@ -193,48 +182,3 @@ def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, f
     summary.update(_summaries(rows, names))
     summary["resolved_config"] = _resolved(run_cfg, make_env(run_cfg), path)
     return summary, rows, first
-
-
-# ---------------------------------------------------------------------------------- CLI
-
-
-def add_optional_config_and_out(p: argparse.ArgumentParser) -> None:
-    """``--config`` (optional: a trained-model directory brings its own) and ``--out``."""
-    from agents.arguments import run_config_arg
-
-    p.add_argument("--config", default=None, type=run_config_arg,
-                   help="run config YAML or shipped name (default: a trained-model policy "
-                        "directory's own resolved_config.yaml)")
-    add_out(p)
-
-
-def add_batching(p: argparse.ArgumentParser) -> None:
-    """``--batched`` / ``--per-episode`` (default: batched for trained-model directories)."""
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--batched", dest="batched", action="store_const", const=True, default=None,
-                   help="all episodes in one vector env, one batched predict per step")
-    g.add_argument("--per-episode", dest="batched", action="store_const", const=False,
-                   help="one episode at a time (the reference path)")
-
-
-def _add_evaluate(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--policy", default="analytic",
-                   help="analytic | controller YAML | trained-model or residual-agent dir "
-                        "(optionally LABEL=SPEC)")
-    add_optional_config_and_out(p)
-    p.add_argument("--episodes", type=int, default=20, help="number of seeded episodes")
-    p.add_argument("--seed", type=int, default=0, help="master seed (SeedSequence)")
-    p.add_argument("--fixed-x0", action="store_true",
-                   help="start every episode at the run config's x0 (default: the env's draw)")
-    add_batching(p)
-
-
-@command("evaluate", "evaluate a policy on seeded episodes: episodes.csv and summary.json")(_add_evaluate)
-def _run_evaluate(args: argparse.Namespace) -> int:
-    s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0,
-                 batched=args.batched, overwrite=args.overwrite, progress=not args.quiet)
-    score = (f", normalized score {s['normalized_score']['mean']:.1f}"
-             if "normalized_score" in s else "")
-    print(f"{s['policy']}: IAE mean {s['iae']['mean']:.4g} rad s, settled by T_j "
-          f"{s['settled_by_T']['mean']:.0%} of {s['n_episodes']}{score}; wrote {args.out}")
-    return 0

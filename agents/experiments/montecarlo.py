@@ -12,20 +12,18 @@ initial state), ``start_states.npy``, ``timing.json`` and three PNGs
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.arguments import existing_file
-from agents.cli import command
 from agents.experiments.batch import run_batch
-from agents.experiments.evaluate import add_optional_config_and_out, default_run_config, episode_seeds
+from agents.experiments.evaluate import default_run_config
 from agents.experiments.metrics import summarize
 from agents.experiments.plots import plot_montecarlo
-from agents.outputs import check_run_dir, read_json, run_directory, write_json
+from agents.experiments.seeding import episode_seeds
+from agents.outputs import check_run_dir, run_directory, write_json
 from agents.policy import policy_label
 from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
@@ -198,32 +196,3 @@ def _write_montecarlo(out: Path, summary: dict[str, Any], res: Any, x0: np.ndarr
     np.save(out / "start_states.npy", np.column_stack(cols))
     if plots:
         plot_montecarlo(summary, t_final, out)
-
-
-# ---------------------------------------------------------------------------------- CLI
-
-
-def _add_montecarlo(p: argparse.ArgumentParser) -> None:
-    add_optional_config_and_out(p)
-    p.add_argument("--n", type=int, default=1000, help="number of random start states")
-    p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
-    p.add_argument("--x0-file", default=None, type=existing_file,
-                   help=".npy/.csv of shape (n, 3) (x0) or (n, 6) (x0, eta_hat0); replaces --n")
-    p.add_argument("--band", type=float, default=None, help="settling band, rad (default: config)")
-    p.add_argument("--policy", default="analytic", help="policy spec (batched predict needed)")
-    p.add_argument("--norm-range", type=float, nargs=2, default=list(NORM_RANGE),
-                   metavar=("LOW", "HIGH"), help="||x0|| range, log-uniform")
-    p.add_argument("--eta-range", type=float, nargs=2, default=list(ETA_RANGE),
-                   metavar=("LOW", "HIGH"), help="eta_hat0 range per component, uniform")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
-
-
-@command("montecarlo", "Monte Carlo check of the predefined-time settling claim (batched)")(_add_montecarlo)
-def _run_montecarlo(args: argparse.Namespace) -> int:
-    s = montecarlo(args.config, args.n, args.seed, args.x0_file, args.out, band=args.band,
-                   policy_spec=args.policy, norm_range=tuple(args.norm_range),
-                   eta_range=tuple(args.eta_range), plots=not args.no_plots,
-                   overwrite=args.overwrite, progress=not args.quiet)
-    timing = read_json(Path(args.out) / "timing.json")
-    print(f"{s['n']} runs in {timing['wall_s']:.1f} s ({s['backend']}): {s['verdict']}")
-    return 0

@@ -1,4 +1,4 @@
-"""``predef report``: the leaderboard and the verdict tables from committed results (issue 12).
+"""``predef report``: the leaderboard and the verdict tables from committed results.
 
 ``predef report --results results/rl/verdict [--results DIR ...] --out docs/`` collects
 
@@ -20,27 +20,26 @@ Written: ``OUT/LEADERBOARD.md`` (every policy x task: normalised score, IAE, Mon
 settled fraction as IQM with 95 % stratified-bootstrap intervals, the worst max |e| after
 T_j, the probability of improving on the tuned controller), ``OUT/figures/rl/`` (performance
 profiles, learning curves with IQM bands) and, in ``OUT/RL_RESULTS.md``, the part between
-``<!-- predef report: begin -->`` and ``<!-- predef report: end -->`` (the same tables and the
-issue-12 target verdicts); ``--best DIR`` copies each task's best learned run (fewest
-evaluation episodes ended early, then the largest fraction of Monte Carlo starts run to the
-end, then the highest mean normalised score: :func:`_best_key`) to ``DIR/<task>/`` with its
-evaluation.
+``<!-- predef report: begin -->`` and ``<!-- predef report: end -->`` (the same tables and,
+with ``--targets FILE``, the verdicts of a study's targets: :func:`load_targets`);
+``--best DIR`` copies each task's best learned run (fewest evaluation episodes ended
+early, then the largest fraction of Monte Carlo starts run to the end, then the highest mean
+normalised score: :func:`_best_key`) to ``DIR/<task>/`` with its evaluation.
 Statistics: :mod:`agents.experiments.stats`.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
+import os
 import shutil
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.cli import command
 from agents.experiments.policy_runs import (
     ANALYTIC,
     EPISODES,
@@ -60,11 +59,10 @@ from agents.experiments.policy_runs import (
 from agents.paths import PROJECT_ROOT
 from predef_env.config import ConfigError
 
-__all__ = ["report", "targets", "MARK_BEGIN", "MARK_END"]
+__all__ = ["report", "load_targets", "run_interval", "Row", "MARK_BEGIN", "MARK_END"]
 
 
 MARK_BEGIN, MARK_END = "<!-- predef report: begin -->", "<!-- predef report: end -->"
-MAX_ERROR_TARGET = 0.01  # rad, issue 12 item 5
 PROFILE_TAUS = np.linspace(0.0, 110.0, 111)
 
 
@@ -161,67 +159,7 @@ def _table(rows: list[Row], st: dict, task: str) -> list[str]:
     return lines + [""]
 
 
-def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:
-    """The issue-12 targets: (target, verdict, measurement)."""
-    out = []
-    v0, robust = RL_TASKS
-    learned = [r for r in rows if r.task == v0 and r.learned]
-    t1 = ("RL-v0: best learned policy settles 100 % of 1000 MC starts, worst max|e| after T_j <= "
-          "0.01 rad")
-    if not learned:
-        out.append((t1, "not yet measured", "no learned run on RL-v0"))
-    else:
-        # a policy is one run (one seed's model): the best over every run of every row
-        runs_ok = [(r.agent, x.seed, float(np.mean(e["mc_settled"])), float(np.nanmax(e["mc_max_error"])))
-                   for r in learned for x, e in zip(r.runs, r.evals)]
-        top = max(runs_ok, key=lambda t: (t[2], -t[3]))
-        met = top[2] == 1.0 and top[3] <= MAX_ERROR_TARGET
-        out.append((t1, "met" if met else "not met",
-                    f"best run {top[0]} seed {top[1]}: {100 * top[2]:.1f} % settled, worst "
-                    f"max|e| after T_j {top[3]:.3g} rad"))
-    tuned = next((r for r in rows if r.task == v0 and r.agent == "tuned"), None)
-    res = [r for r in rows if r.task == v0 and r.learned and "_res_tuned" in r.agent]
-    t2 = "RL-v0: a residual on the tuned controller cuts its IAE by >= 50 % at 100 % settled"
-    if tuned is None or not res:
-        out.append((t2, "not yet measured", "no residual-on-tuned run on RL-v0 finished"))
-    else:
-        t2_verdict, t2_text = _residual_target(res, tuned, st, v0)
-        out.append((t2, t2_verdict, t2_text))
-    t3 = "Robust-v0: best learned IQM normalised score above every analytic controller's"
-    learned_r = [r for r in rows if r.task == robust and r.learned]
-    analytic_r = [r for r in rows if r.task == robust and not r.learned]
-    if not learned_r or not analytic_r:
-        out.append((t3, "not yet measured", "no learned run on Robust-v0"))
-    else:
-        from agents.experiments.stats import iqm, probability_of_improvement
-
-        # a policy is one run: its IQM over its own episodes; the analytic rows are one run each
-        runs = [(r.agent, x.seed, iqm(m), m)
-                for r in learned_r for x, m in zip(r.runs, r.matrix("normalized_score"))]
-        top_run = max(runs, key=lambda t: t[2])
-        top = max(analytic_r, key=lambda r: st[(robust, r.agent)]["score"].point)
-        a_iqm = iqm(top.matrix("normalized_score"))
-        best = max(learned_r, key=lambda r: st[(robust, r.agent)]["score"].point)
-        b, a = st[(robust, best.agent)]["score"], st[(robust, top.agent)]["score"]
-        run_ci = _run_interval(top_run[3])
-        overlaps = run_ci is not None and run_ci.low <= a.high and a.low <= run_ci.high
-        overlap = "; the run's interval overlaps the analytic one's: no clear difference" if overlaps else ""
-        if top_run[3].size >= 2:  # rliable's P(X > Y) on the same episodes: 0.5 is a tie
-            poi = probability_of_improvement(top_run[3][None, :], top.matrix("normalized_score"), 2000)
-            p_text = f"P(run's score > {top.agent}'s) {poi.format('.2f')}"
-            if overlaps and not poi.low <= 0.5 <= poi.high:
-                overlap = f"; the IQM intervals overlap, but {p_text} excludes a tie (0.5)"
-            else:
-                overlap += f"; {p_text}"
-        out.append((t3, "met" if top_run[2] > a_iqm else "not met",
-                    f"best run {top_run[0]} seed {top_run[1]}: IQM "
-                    f"{run_ci.format('.2f') if run_ci is not None else f'{top_run[2]:.2f}'} against "
-                    f"the best analytic ({top.agent}) {a_iqm:.2f} [{a.low:.2f}, {a.high:.2f}]{overlap}; "
-                    f"best row {best.agent} {b.format('.1f')}"))
-    return out
-
-
-def _run_interval(scores: np.ndarray, reps: int = 2000) -> Any:
+def run_interval(scores: np.ndarray, reps: int = 2000) -> Any:
     """IQM and 95 % bootstrap interval of one run's episode scores (its episodes resampled, as
     an analytic row's are); None where the run has a single episode."""
     from agents.experiments import stats
@@ -229,27 +167,6 @@ def _run_interval(scores: np.ndarray, reps: int = 2000) -> Any:
     if scores.size < 2:
         return None
     return stats.interval_estimates({"run": scores[None, :]}, "iqm", reps)["run"]
-
-
-def _residual_target(res: list[Row], tuned: Row, st: dict, task: str) -> tuple[str, str]:
-    """Target 2 per policy (one run) and per row: each run's IQM IAE over its 20 episodes against
-    the tuned controller's, with the run's own Monte Carlo settled fraction."""
-    from agents.experiments.stats import iqm
-
-    t_iae = iqm(tuned.matrix("iae"))
-    runs = [(r.agent, x.seed, 1 - iqm(m) / t_iae, float(np.mean(e["mc_settled"])))
-            for r in res for x, e, m in zip(r.runs, r.evals, r.matrix("iae"))]
-    ok = [c for c in runs if c[2] >= 0.5 and c[3] == 1.0]
-    # the run closest to the target: a >= 50 % cut first, then the settled fraction, then the cut
-    best = max(ok or runs, key=lambda c: (c[2] >= 0.5, c[3], c[2]))
-    row = next(r for r in res if r.agent == best[0])
-    n_ok = sum(c[0] == best[0] for c in ok)
-    s = st[(task, row.agent)]
-    text = (f"best run {best[0]} seed {best[1]}: IQM IAE {100 * best[2]:.1f} % below tuned's "
-            f"{t_iae:.3g}, {100 * best[3]:.1f} % settled; {n_ok} of the row's {len(row.runs)} runs "
-            f"meet it (row IQM: IAE {100 * (1 - s['iae'].point / t_iae):.1f} % below, "
-            f"{100 * s['settled'].point:.1f} % settled)")
-    return ("met" if ok else "not met"), text
 
 
 def _figures(rows: list[Row], fig_dir: Path, reps: int) -> list[str]:
@@ -327,16 +244,59 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
     return lines
 
 
+def load_targets(path: str | Path) -> Callable[[list[Row], dict], list[tuple[str, str, str]]]:
+    """The ``targets(rows, stats)`` function a targets file defines.
+
+    A targets file is a Python file (a study's question, e.g.
+    ``studies/rl_leaderboard/targets.py``) whose ``targets(rows, stats)`` returns one
+    ``(target, verdict, measurement)`` triple per target; ``rows`` are the report's
+    :class:`Row` objects and ``stats`` its intervals keyed by ``(task, agent)``.
+
+    Raises:
+        ConfigError: the file is missing, does not import, or defines no callable ``targets``.
+    """
+    import importlib.util
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"--targets {os.fspath(path)!r}: no such file (a Python file defining "
+                          "targets(rows, stats))")
+    spec = importlib.util.spec_from_file_location(f"_predef_targets_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # a user's file: report what broke, in one line
+        raise ConfigError(f"--targets {os.fspath(path)!r} does not import: "
+                          f"{type(exc).__name__}: {exc}") from None
+    fn = getattr(module, "targets", None)
+    if not callable(fn):
+        raise ConfigError(f"--targets {os.fspath(path)!r} defines no function targets(rows, stats)")
+    return fn
+
+
 def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path | None = None,
-           best: str | Path | None = None, compute: bool = True, reps: int = 2000) -> str:
-    """Write the leaderboard, figures and RL_RESULTS.md section; returns the section text."""
+           best: str | Path | None = None, compute: bool = True, reps: int = 2000,
+           targets: str | Path | None = None) -> str:
+    """Write the leaderboard, figures and RL_RESULTS.md section; returns the section text.
+
+    Args:
+        results: sweep folders (their ``results.csv``) or folders of train run directories.
+        out: the docs folder (``LEADERBOARD.md``, ``RL_RESULTS.md``, ``figures/rl/``).
+        analytic: the analytic rows' folder (default ``results/rl/analytic``).
+        best: copy each task's best learned run to ``BEST/<task>/``.
+        compute: compute a missing stored evaluation (False: a ConfigError instead).
+        reps: bootstrap resamples.
+        targets: a targets file (:func:`load_targets`); None: no targets table.
+    """
+    target_fn = load_targets(targets) if targets is not None else None
     out = Path(out)
     analytic = Path(analytic) if analytic is not None else PROJECT_ROOT / "results" / "rl" / "analytic"
     runs = analytic_runs(analytic) + find_runs(results)
     rows = _rows(runs, compute)
     st = _stats(rows, reps)
     cmd = ("predef report " + " ".join(f"--results {rel_path(Path(r))}" for r in results)
-           + f" --out {rel_path(out)}" + (f" --best {rel_path(Path(best))}" if best else ""))
+           + f" --out {rel_path(out)}" + (f" --best {rel_path(Path(best))}" if best else "")
+           + (f" --targets {rel_path(Path(targets))}" if targets else ""))
     body = [f"Generated by `{cmd}` from the committed results (analytic rows: "
             f"`{rel_path(analytic)}`; each policy's `evaluation/` = `predef evaluate` {EPISODES} "
             f"episodes, seed {SEED}, and `montecarlo/` = `predef montecarlo --n {MC_STARTS} --seed "
@@ -356,9 +316,10 @@ def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path 
     lb += ["Figures: " + ", ".join(f"`{f}`" for f in figs), ""]
     out.mkdir(parents=True, exist_ok=True)
     (out / "LEADERBOARD.md").write_text("\n".join(lb) + "\n")
-    section = ["## Verdict tables (issue 12)", ""] + body
-    section += ["### Targets (issue 12, item 5)", "", "| target | verdict | measurement |", "|---|---|---|"]
-    section += [f"| {t} | **{v}** | {m} |" for t, v, m in targets(rows, st)]
+    section = ["## Verdict tables", ""] + body
+    if target_fn is not None:
+        section += ["### Targets", "", "| target | verdict | measurement |", "|---|---|---|"]
+        section += [f"| {t} | **{v}** | {m} |" for t, v, m in target_fn(rows, st)]
     section += ["", "Figures: " + ", ".join(f"`{f}`" for f in figs), ""]
     if best is not None:
         section += ["### Best learned policy of each task", ""] + _copy_best(rows, st, Path(best)) + [""]
@@ -373,24 +334,3 @@ def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path 
         new = old.rstrip("\n") + "\n\n" + block + "\n"
     doc.write_text(new)
     return text
-
-
-def _add_report(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--results", action="append", required=True,
-                   help="a sweep folder (its results.csv) or a folder of train run dirs (repeatable)")
-    p.add_argument("--out", required=True, help="docs folder (LEADERBOARD.md, RL_RESULTS.md, figures/rl/)")
-    p.add_argument("--analytic", default=None, help="analytic rows' folder (default results/rl/analytic)")
-    p.add_argument("--best", default=None, help="copy each task's best learned run to BEST/<task>/")
-    p.add_argument("--no-compute", action="store_true",
-                   help="refuse to compute a missing evaluation (check that all are committed)")
-    p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
-
-
-@command("report", "leaderboard and verdict tables (rliable IQM, intervals) from results")(_add_report)
-def _run_report(args: argparse.Namespace) -> int:
-    if args.reps < 10:
-        raise ConfigError(f"--reps must be >= 10, got {args.reps}")
-    report(args.results, args.out, args.analytic, args.best, not args.no_compute, args.reps)
-    print(f"wrote {Path(args.out) / 'LEADERBOARD.md'} and the report section of "
-          f"{Path(args.out) / 'RL_RESULTS.md'}")
-    return 0

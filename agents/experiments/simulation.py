@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import add_config_and_out, command
 from agents.experiments.plots import DPI, save_figures
 from agents.experiments.rollout import Trajectory, run_episode
 from agents.outputs import dumps_json, run_directory, write_json
@@ -226,8 +225,6 @@ def extra_metrics(traj: Trajectory, env: Any, ctl: Any) -> dict[str, Any]:
     return res
 
 
-
-
 # --------------------------------------------------------------------------- golden data
 
 
@@ -245,39 +242,6 @@ def write_golden(path: str | Path = "tests/data/golden_paper.npz",
     arrays = golden_arrays(config, t_final)
     np.savez_compressed(path, config=str(config), t_final=t_final, **arrays)
     return path
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def _add_args(p: argparse.ArgumentParser) -> None:
-    add_config_and_out(p)
-    p.add_argument("--dt", type=float, default=None,
-                   help="fine-rate mode: env and controller period in s (e.g. 1e-4); "
-                        "t_final unchanged")
-    p.add_argument("--t-final", type=float, default=None, help="horizon in s (default: config)")
-    p.add_argument("--no-progress", "--quiet", dest="quiet", action="store_true",
-                   help="no progress bar")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--dpi", type=int, default=DPI, help=f"PNG resolution (default {DPI})")
-
-
-SUMMARY_KEYS = ("u_mean", "u_var", "q_mean", "q_var", "max_abs_error_after_T", "rmse",
-                "settling_time", "peak_abs_u", "peak_abs_v0", "outside_compact_frac", "wall_time_s")
-
-
-@command("simulate", "run a run config's controller through the env; write metrics, "
-                     "trajectory and the paper's figures")(_add_args)
-def _run_simulate(args: argparse.Namespace) -> int:
-    metrics = simulate(args.config, args.out, dt=args.dt, progress=not args.quiet,
-                       t_final=args.t_final, figures=not args.no_figures, dpi=args.dpi,
-                       overwrite=args.overwrite)
-    print(dumps_json({k: metrics.get(k) for k in SUMMARY_KEYS}, indent=1))
-    print(f"wrote {args.out}/metrics.json, trajectory.npz/.csv, resolved_config.yaml"
-          + ("" if args.no_figures else ", figures"))
-    print(settling_verdict(metrics, load_run_config(args.config)))
-    return 0
-
 
 # The paper's design values (Section 4): a run with these is the documented reproduction.
 _PAPER_DESIGN = {"p": 0.07, "predefined_time": 20.0, "a": [1.0, 2.0, 2.0],

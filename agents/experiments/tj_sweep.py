@@ -25,7 +25,6 @@ Units: T_j, T_s, t in s; tau2 in 1/s; e and the band in rad; u in rad/s^3; v0 in
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 from collections.abc import Sequence
@@ -34,11 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import add_out, command
 from agents.experiments.batch import run_batch
-from agents.experiments.evaluate import episode_seeds
 from agents.experiments.montecarlo import ETA_RANGE, NORM_RANGE, montecarlo_start_states
 from agents.experiments.plots import plot_tj_sweep
+from agents.experiments.seeding import episode_seeds
 from agents.outputs import check_run_dir, run_directory, write_json
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_env
 from predef_env.config import ConfigError
@@ -231,32 +229,3 @@ def _write(rows: list[dict[str, Any]], out: Path, path: str | None, hold: str, s
     (out / "table.md").write_text(tj_markdown(rows, header))
     write_json({"config": path, "dt": dt, "hold": hold, "seed": seed, "band": band, "p0": p0, "T0": T0,
                 "rows": rows}, out / "summary.json")
-
-
-# ---------------------------------------------------------------------------------- CLI
-
-
-def _add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", required=True, help="run config YAML (predefined-time controller)")
-    p.add_argument("--tj", type=float, nargs="+", required=True, metavar="T_J",
-                   help="predefined times T_j in s, each > 0")
-    p.add_argument("--hold", choices=HOLDS, default="p",
-                   help="hold p fixed, or p*T_j fixed (p = p0 T0/T_j)")
-    p.add_argument("--n", type=int, default=100, help="random start states per T_j")
-    p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
-    p.add_argument("--band", type=float, default=None, help="settling band, rad (default: config)")
-    p.add_argument("--t-final-after", type=float, default=None, metavar="SECONDS",
-                   help="horizon T_j + SECONDS (default: max(t_final, 2 T_j))")
-    p.add_argument("--dt", type=float, default=None, help="control period in s (default: config)")
-    add_out(p)
-    p.add_argument("--no-plots", action="store_true", help="skip tj_sweep.png")
-
-
-@command("sweep-tj", "Monte Carlo at each predefined time T_j: does T_s track T_j? "
-                     "(table.md/.csv, tj_sweep.png)")(_add_args)
-def _run_sweep_tj(args: argparse.Namespace) -> int:
-    rows = sweep_tj(args.config, args.tj, args.hold, args.n, args.seed, args.out, args.band,
-                    args.t_final_after, plots=not args.no_plots, dt=args.dt,
-                    overwrite=args.overwrite)
-    print(tj_markdown(rows, f"<!-- {args.config}, hold {args.hold}, n = {args.n} -->"), end="")
-    return 0

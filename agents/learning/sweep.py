@@ -25,7 +25,6 @@ study: one row per finished point, exactly once. ``--status`` prints done/runnin
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import os
@@ -38,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import command
 from agents.learning._queue import Heartbeat, claim, reap_stale
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, open_storage, open_study
 from agents.learning.grid import BASES, Grid, GridPoint, load_grid
@@ -228,33 +226,3 @@ def sweep_status(grid_path: str | Path, storage: str | None = None, out: str | P
     return {"study": grid.study, "out": str(grid.out), "points": len(grid.points), "done": len(done),
             "running": len(running), "left": len(left), "failed_attempts": failed,
             "running_points": {k: workers.get(k) for k in sorted(running)}, "left_points": left}
-
-
-# --- CLI -------------------------------------------------------------------------------------------
-def _add_sweep(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--grid", required=True, help="grid YAML (configs/sweeps/NAME.yaml)")
-    p.add_argument("--storage", default=None,
-                   help="SQLAlchemy URL shared by all workers, e.g. postgresql://user:pw@host/db "
-                        "(default: OUT/study.log)")
-    p.add_argument("--out", default=None, help="run directories (default: the grid's out)")
-    p.add_argument("--status", action="store_true", help="print done/running/left and exit")
-    p.add_argument("--max-points", type=int, default=None, help="stop after this many points")
-    p.add_argument("--wait", action="store_true",
-                   help="while other workers' points run, keep polling (re-runs a dead worker's point)")
-
-
-@command("sweep", "run an experiment grid as workers over a shared Optuna study (resumable)")(_add_sweep)
-def _run_sweep(args: argparse.Namespace) -> int:
-    if args.max_points is not None and args.max_points <= 0:
-        raise ConfigError(f"--max-points must be a positive integer, got {args.max_points}")
-    if args.status:
-        st = sweep_status(args.grid, args.storage, args.out)
-    else:
-        st = sweep(args.grid, args.storage, args.out, args.max_points, args.wait)
-    print(f"{st['study']}: {st['done']} done, {st['running']} running, {st['left']} left "
-          f"of {st['points']} ({st['failed_attempts']} failed attempts)  [{st['out']}]")
-    for key, worker in st["running_points"].items():
-        print(f"  running  {key}  ({worker})")
-    for key in st["left_points"]:
-        print(f"  left     {key}")
-    return 0

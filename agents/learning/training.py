@@ -64,7 +64,6 @@ Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` sta
 
 from __future__ import annotations
 
-import argparse
 import copy
 import math
 import platform
@@ -77,18 +76,15 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.arguments import controller_config_arg, run_config_arg, train_config_arg
-from agents.cli import add_out, command
-from agents.learning.config import ALGOS, load_train_config, portable_paths, run_files, train_run_config
+from agents.learning.config import load_train_config, portable_paths, run_files, train_run_config
 from agents.learning.envs import build_env, feature_names
 from agents.learning.model import (
-    BACKENDS,
     check_hyperparams,
     check_zero_initial_action,
     hyperparams,
     make_model,
 )
-from agents.outputs import check_run_dir, dumps_json, write_json
+from agents.outputs import check_run_dir, write_json
 from agents.paths import resolve_config
 from agents.run_config import controller_dict
 from predef_env.config import ConfigError, check_int, dump_yaml, load_yaml
@@ -369,55 +365,3 @@ def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int,
     else:
         out["u_limit_resolved"] = float(env0.get_wrapper_attr("u_limit"))
     return out
-
-
-# --- CLI ---------------------------------------------------------------------------------------
-def _parse_kv(items: Sequence[str] | None, what: str) -> dict[str, Any]:
-    import yaml
-
-    out: dict[str, Any] = {}
-    for item in items or []:
-        if "=" not in item:
-            raise ConfigError(f"{what} must look like KEY=VALUE, got {item!r}")
-        key, value = item.split("=", 1)
-        out[key.strip()] = yaml.safe_load(value)
-    return out
-
-
-def _add_train(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algo", required=True, choices=ALGOS)
-    p.add_argument("--residual", action="store_true",
-                   help="learn a residual u = u_base + scale*a on top of the analytic controller")
-    p.add_argument("--config", default=None, type=train_config_arg,
-                   help="train YAML or shipped name (default configs/train/ALGO.yaml)")
-    p.add_argument("--timesteps", type=int, default=None, help="environment steps, >= 1 (default: YAML)")
-    p.add_argument("--seed", type=int, default=0)
-    add_out(p, help="run directory (a new or empty one; see --overwrite)")
-    p.add_argument("--run-config", default=None, type=run_config_arg,
-                   help="run config YAML or shipped name (default: the train YAML's)")
-    p.add_argument("--controller", default=None, type=controller_config_arg,
-                   help="base controller YAML or shipped name (residual agents)")
-    p.add_argument("--env", action="append", metavar="KEY=VALUE",
-                   help="env setting for training and evaluation, e.g. v0_max=24 (repeatable)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="train-config override, dotted, e.g. hyperparams.learning_rate=1e-3")
-    p.add_argument("--backend", choices=BACKENDS, default="sb3",
-                   help="sb3 (Stable-Baselines3, default) or sbx (sbx-rl, JAX; extra 'sbx'; "
-                        "from-scratch agents; see docs/PERFORMANCE.md for when it is faster)")
-    p.add_argument("--no-progress-bar", action="store_true")
-    p.add_argument("--verbose", type=int, default=0)
-
-
-@command("train", "train a PPO/SAC/TD3 agent (from scratch or residual) with Stable-Baselines3")(_add_train)
-def _run_train(args: argparse.Namespace) -> int:
-    try:
-        summary = train(args.algo, residual=args.residual, config_path=args.config,
-                        timesteps=args.timesteps, seed=args.seed, out=args.out,
-                        run_config=args.run_config, controller=args.controller,
-                        env_overrides=_parse_kv(args.env, "--env"), overrides=_parse_kv(args.set, "--set"),
-                        progress_bar=not (args.no_progress_bar or args.quiet),
-                        verbose=args.verbose, backend=args.backend, overwrite=args.overwrite)
-    except KeyboardInterrupt:  # train() saved the last checkpoint and said where
-        return 130
-    print(dumps_json(summary))
-    return 0

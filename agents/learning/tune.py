@@ -26,16 +26,12 @@ of the same name made for another algorithm, residual flag, task or budget.
 
 from __future__ import annotations
 
-import argparse
-import shlex
-import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from agents.cli import command
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, normalise_url, open_storage, open_study
-from agents.learning.config import ALGOS, DEFAULT_TRAIN_DIR, load_train_config
+from agents.learning.config import DEFAULT_TRAIN_DIR, load_train_config
 from agents.outputs import dumps_json
 from agents.paths import CONFIG_DIR, rel_path
 from predef_env.config import ConfigError, dump_yaml, load_yaml
@@ -367,43 +363,3 @@ def _redacted(url: str) -> str:
     from agents.learning._storage import _redact
 
     return _redact(normalise_url(url))
-
-
-# --- CLI -------------------------------------------------------------------------------------------
-def _add_tune(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algo", required=True, choices=ALGOS)
-    p.add_argument("--residual", action="store_true", help="tune a residual agent on the base controller")
-    p.add_argument("--env", default=None, metavar="ID", choices=sorted(TASK_RUN_CONFIGS),
-                   help="registered task id (default: the train YAML's run config)")
-    p.add_argument("--trials", type=int, required=True, help="trials this worker runs")
-    p.add_argument("--timesteps", type=int, required=True, help="env steps per trial")
-    p.add_argument("--study", required=True, help="Optuna study name (shared by all workers)")
-    p.add_argument("--storage", default=None,
-                   help="SQLAlchemy URL, e.g. postgresql://user:pw@host/db (default: DIR/study.log)")
-    p.add_argument("--out", required=True, metavar="DIR", help="trial run directories (+ local study)")
-    p.add_argument("--config", default=None,
-                   help="train YAML to start from (default configs/train/ALGO.yaml)")
-    p.add_argument("--controller", default=None, help="base controller YAML (residual agents)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed train-config override")
-    p.add_argument("--n-evaluations", type=int, default=5, help="evaluations per trial (pruner reports)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--sampler", default="tpe", choices=sorted(SAMPLERS))
-    p.add_argument("--pruner", default="median", choices=sorted(PRUNERS))
-    p.add_argument("--config-out", default=None,
-                   help="tuned train config (default: configs/train/tuned/, named by algo, "
-                        "residual, base and task)")
-
-
-@command("tune", "tune PPO/SAC/TD3 hyperparameters with Optuna (local file or shared PostgreSQL study)")(
-    _add_tune)
-def _run_tune(args: argparse.Namespace) -> int:
-    from agents.learning.training import _parse_kv
-
-    summary = tune(args.algo, args.trials, args.timesteps, args.study, args.out, residual=args.residual,
-                   env_id=args.env, storage=args.storage, config_path=args.config,
-                   controller=args.controller, overrides=_parse_kv(args.set, "--set"),
-                   n_evaluations=args.n_evaluations, seed=args.seed, sampler=args.sampler,
-                   pruner=args.pruner, config_out=args.config_out)
-    summary["command"] = shlex.join(["predef", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
-    print(dumps_json(summary))
-    return 0

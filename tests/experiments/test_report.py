@@ -13,10 +13,13 @@ import yaml
 
 from agents.experiments import policy_runs
 from agents.experiments import report as rep
+from agents.paths import PROJECT_ROOT
 from predef_env.config import ConfigError
 from predef_env.tasks import reference_returns
 
 V0, ROBUST = rep.RL_TASKS
+TARGETS_FILE = PROJECT_ROOT / "studies" / "rl_leaderboard" / "targets.py"
+targets = rep.load_targets(TARGETS_FILE)
 N_EP, N_MC = 6, 10
 
 
@@ -85,8 +88,10 @@ def test_report_tables_targets_figures_and_best(synthetic):
     docs = synthetic / "docs"
     docs.mkdir()
     (docs / "RL_RESULTS.md").write_text(f"# head\n\n{rep.MARK_BEGIN}\nold\n{rep.MARK_END}\n\ntail\n")
+    bare = rep.report([synthetic / "learned"], docs, synthetic / "analytic", compute=False, reps=50)
+    assert "### Targets" not in bare and "| **met** |" not in bare  # no targets without a file
     text = rep.report([synthetic / "learned"], docs, synthetic / "analytic", synthetic / "best",
-                      compute=False, reps=50)
+                      compute=False, reps=50, targets=TARGETS_FILE)
     board = (docs / "LEADERBOARD.md").read_text()
     for name in rep.ANALYTIC:
         assert f"| {name} |" in board
@@ -103,8 +108,22 @@ def test_report_tables_targets_figures_and_best(synthetic):
     assert (best / "model.zip").exists() and (best / "evaluation" / "episodes.csv").exists()
     # a second report replaces its section (idempotent) and the best folder
     rep.report([synthetic / "learned"], docs, synthetic / "analytic", synthetic / "best",
-               compute=False, reps=50)
+               compute=False, reps=50, targets=TARGETS_FILE)
     assert (docs / "RL_RESULTS.md").read_text() == doc
+
+
+def test_a_bad_targets_file_is_named(tmp_path):
+    missing = tmp_path / "none.py"
+    with pytest.raises(ConfigError, match="none.py.*no such file"):
+        rep.load_targets(missing)
+    broken = tmp_path / "broken.py"
+    broken.write_text("import not_a_module_here\n")
+    with pytest.raises(ConfigError, match="broken.py.*does not import.*ModuleNotFoundError"):
+        rep.load_targets(broken)
+    empty = tmp_path / "empty.py"
+    empty.write_text("x = 1\n")
+    with pytest.raises(ConfigError, match="empty.py.*defines no function targets"):
+        rep.load_targets(empty)
 
 
 def test_missing_evaluation_with_no_compute_is_named(synthetic):
@@ -175,12 +194,12 @@ def test_targets_judge_each_policy_as_one_run():
     rows = [tuned, res, other]
     st = _point_stats(rows, {"tuned": 100.0, "ppo_res_tuned": 90.0, "ppo": 1.0},
                       {"tuned": 0.5, "ppo_res_tuned": 0.5, "ppo": 1.0})
-    (t1, v1, m1), (t2, v2, m2) = rep.targets(rows, st)[:2]
+    (t1, v1, m1), (t2, v2, m2) = targets(rows, st)[:2]
     assert v1 == "met" and "ppo seed 1" in m1 and "0.008 rad" in m1
     assert v2 == "met" and "ppo_res_tuned seed 0" in m2 and "90.0 % below" in m2
     assert "1 of the row's 3 runs" in m2 and "row IQM: IAE 10.0 % below" in m2
     res.evals[0]["mc_settled"][1] = 0  # no run at 100 % settled any more
-    v2 = rep.targets(rows, st)[1][1]
+    v2 = targets(rows, st)[1][1]
     assert v2 == "not met"
 
 
@@ -199,19 +218,19 @@ def test_robust_target_takes_the_best_run_against_the_best_analytic_row():
     rows = [oracle, ppo]
     st = {(ROBUST, "oracle"): {"score": Estimate(101.5, 101.0, 102.0)},
           (ROBUST, "ppo"): {"score": Estimate(96.0, 90.0, 103.5)}}
-    verdict, text = rep.targets(rows, st)[2][1:]
+    verdict, text = targets(rows, st)[2][1:]
     assert verdict == "met" and "ppo seed 1: IQM 103.50 [103.00, 104.00]" in text
     assert "(oracle) 101.50 [101.00, 102.00]" in text and "no clear difference" not in text
     assert "P(run's score > oracle's) 1.00" in text  # every episode above every oracle episode
     ppo.evals[1]["episodes"]["normalized_score"][:] = [101.8, 102.2, 101.9, 102.1]
-    verdict, text = rep.targets(rows, st)[2][1:]
+    verdict, text = targets(rows, st)[2][1:]
     # above, inside the interval, but every episode above the oracle's median ones: P excludes 0.5
     assert verdict == "met" and "the IQM intervals overlap, but P(run's score > oracle's)" in text
     ppo.evals[1]["episodes"]["normalized_score"][:] = [101.0, 102.0, 101.6, 101.6]
-    verdict, text = rep.targets(rows, st)[2][1:]
+    verdict, text = targets(rows, st)[2][1:]
     assert verdict == "met" and "no clear difference" in text  # above by 0.1, a tie
     ppo.evals[1]["episodes"]["normalized_score"][:] = 101.0
-    assert rep.targets(rows, st)[2][1] == "not met"
+    assert targets(rows, st)[2][1] == "not met"
 
 
 def test_best_run_is_one_that_never_ends_early_before_the_highest_score():

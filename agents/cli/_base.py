@@ -23,7 +23,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from predef_env.config import ConfigError
 
 COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], Callable, str]] = {}
 
@@ -52,11 +55,45 @@ def add_out(p: argparse.ArgumentParser, required: bool = True,
 
 def add_config_and_out(p: argparse.ArgumentParser) -> None:
     """The two options every experiment subcommand takes: ``--config`` and ``--out``."""
-    from agents.arguments import run_config_arg
+    from agents.cli.arguments import run_config_arg
 
     p.add_argument("--config", required=True, type=run_config_arg,
                    help="run config: a YAML path or a shipped name (paper, tuned, dawson1994)")
     add_out(p)
+
+
+def add_optional_config_and_out(p: argparse.ArgumentParser) -> None:
+    """``--config`` (optional: a trained-model directory brings its own) and ``--out``."""
+    from agents.cli.arguments import run_config_arg
+
+    p.add_argument("--config", default=None, type=run_config_arg,
+                   help="run config YAML or shipped name (default: a trained-model policy "
+                        "directory's own resolved_config.yaml)")
+    add_out(p)
+
+
+def add_batching(p: argparse.ArgumentParser) -> None:
+    """``--batched`` / ``--per-episode`` (default: batched for trained-model directories)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--batched", dest="batched", action="store_const", const=True, default=None,
+                   help="all episodes in one vector env, one batched predict per step")
+    g.add_argument("--per-episode", dest="batched", action="store_const", const=False,
+                   help="one episode at a time (the reference path)")
+
+
+
+# --- CLI ---------------------------------------------------------------------------------------
+def parse_kv(items: Sequence[str] | None, what: str) -> dict[str, Any]:
+    """``KEY=VALUE`` items (``--env``, ``--set``) as a dict; values parsed as YAML."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ConfigError(f"{what} must look like KEY=VALUE, got {item!r}")
+        key, value = item.split("=", 1)
+        out[key.strip()] = yaml.safe_load(value)
+    return out
 
 
 class CommandParser(argparse.ArgumentParser):
@@ -72,34 +109,13 @@ class CommandParser(argparse.ArgumentParser):
 def _checked_types(p: argparse.ArgumentParser) -> None:
     """Give bare ``type=int``/``type=float`` options named in :data:`DEST_TYPES` that checker
     (``--seed``, ``--episodes``, ``--band``, ...), and add ``--quiet`` where a command lacks it."""
-    from agents.arguments import DEST_TYPES
+    from agents.cli.arguments import DEST_TYPES
 
     for action in p._actions:
         if action.type in (int, float) and action.dest in DEST_TYPES:
             action.type = DEST_TYPES[action.dest]
     if not any(a.dest == "quiet" for a in p._actions):
         p.add_argument("--quiet", action="store_true", help="no progress bars")
-
-
-def _add_info(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plant", default="paper", help="plant preset (paper, dawson1994)")
-    p.add_argument("--no-quantizer", action="store_true", help="without the quantizer")
-
-
-@command("info", "print the resolved environment configuration (plant, quantizer, spaces)")(_add_info)
-def _run_info(args: argparse.Namespace) -> int:
-    from predef_env import QuantizedElectromechEnv
-
-    kw = {"plant": args.plant}
-    if args.no_quantizer:
-        kw["quantizer"] = None
-    env = QuantizedElectromechEnv(**kw)
-    out = env.resolved_config()
-    out["observation_index"] = env.obs_index
-    from agents.outputs import dumps_json
-
-    print(dumps_json(out))
-    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -118,18 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # The modules whose subcommands ``predef`` offers (each registers through :func:`command`).
-SUBCOMMAND_MODULES = (
-    "agents.experiments.simulation",
-    "agents.experiments.evaluate",
-    "agents.experiments.montecarlo",
-    "agents.experiments.compare",
-    "agents.experiments.tj_sweep",
-    "agents.experiments.bound",
-    "agents.learning.training",
-    "agents.learning.tune",
-    "agents.learning.sweep",
-    "agents.experiments.report",
-)
+SUBCOMMAND_MODULES = tuple(f"agents.cli.{name}" for name in (
+    "info", "simulate", "evaluate", "montecarlo", "compare", "sweep_tj", "bound", "train", "tune",
+    "sweep", "report"))
 
 
 def _load_subcommands() -> None:
@@ -169,9 +176,3 @@ def main(argv: list[str] | None = None) -> int:
 
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
-
-
-if __name__ == "__main__":  # python -m agents.cli: the subcommands register in agents.cli
-    from agents.cli import main as _main
-
-    sys.exit(_main())

@@ -1,0 +1,7 @@
+"""``python -m agents.cli ARGS`` runs ``predef ARGS``."""
+
+import sys
+
+from agents.cli import main
+
+sys.exit(main())
