@@ -29,6 +29,7 @@ import math
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -76,19 +77,38 @@ def _existing_parent(path: Path) -> Path:
     return parent
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
-def run_directory(out: str | os.PathLike, overwrite: bool = False) -> Iterator[Path]:
+def run_directory(out: str | os.PathLike, overwrite: bool = False, config: Any = None) -> Iterator[Path]:
     """Fill a run directory under a temporary sibling name; rename it to ``out`` at the end.
 
-    Yields the temporary folder. On success an existing ``out`` (empty, or any with
-    ``overwrite``) is replaced; on an exception (KeyboardInterrupt included) the temporary
-    folder is removed and ``out`` is left as it was. See the module docstring.
+    Yields the temporary folder. On success it gets ``provenance.json``
+    (:mod:`agents.provenance`: the command, ``config``, commit, versions, times) and an
+    existing ``out`` (empty, or any with ``overwrite``) is replaced; on an exception
+    (KeyboardInterrupt included) the temporary folder is removed and ``out`` is left as it
+    was. The folder's permissions follow the umask, as ``mkdir`` would give. See the module
+    docstring.
+
+    Args:
+        out: the run directory.
+        overwrite: replace an ``out`` that already holds files.
+        config: the run's resolved config, recorded in ``provenance.json``.
     """
+    from agents.provenance import write_provenance
+
     path = check_run_dir(out, overwrite).absolute()
+    started = time.time()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}{_PARTIAL}", dir=path.parent))
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700 folders
     try:
         yield tmp
+        write_provenance(tmp, config, started)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

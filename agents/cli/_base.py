@@ -14,6 +14,11 @@ Conventions every subcommand gets from :func:`build_parser` and :func:`main`:
   :func:`add_config_and_out`), which adds ``--overwrite``: an existing ``--out`` that holds
   files is refused unless ``--overwrite``; the library writes it through
   :func:`agents.outputs.run_directory` (filled under a temporary name, renamed when complete).
+* Every run directory gets ``provenance.json`` (:mod:`agents.provenance`): :func:`main`
+  records the words it was given, and the library's run-directory helper writes them with the
+  resolved config, the git commit, the package versions and the times.
+* ``--help`` shows each option's default (:class:`DefaultsHelpFormatter`); a closed stdout
+  (``predef info | head``) ends quietly with status 141.
 * Every command takes ``--quiet``: no progress bars (bars are also off when stderr is not a
   terminal; :mod:`agents.progress`).
 * Ctrl-C ends with exit 130 and leaves no partial run directory.
@@ -22,6 +27,7 @@ Conventions every subcommand gets from :func:`build_parser` and :func:`main`:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -106,6 +112,22 @@ class CommandParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """``--help`` shows each option's default, as argparse's ArgumentDefaultsHelpFormatter
+    does, except where there is nothing to show (None, False, a flag) or the help text already
+    says it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if ("default" in text or default is None or default is False or default is argparse.SUPPRESS
+                or action.option_strings == [] or isinstance(action, argparse._StoreConstAction)):
+            return text
+        if isinstance(default, (list, tuple)):
+            default = " ".join(map(str, default))
+        return f"{text} (default: {default})"
+
+
 def _checked_types(p: argparse.ArgumentParser) -> None:
     """Give bare ``type=int``/``type=float`` options named in :data:`DEST_TYPES` that checker
     (``--seed``, ``--episodes``, ``--band``, ...), and add ``--quiet`` where a command lacks it."""
@@ -126,7 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser)
     parser.commands = {}  # name -> its parser (main reports leftovers through it)
     for name, (add_args, run, help_text) in COMMANDS.items():
-        p = parser.commands[name] = sub.add_parser(name, help=help_text, description=help_text)
+        p = parser.commands[name] = sub.add_parser(name, help=help_text, description=help_text,
+                                                   formatter_class=DefaultsHelpFormatter)
         add_args(p)
         _checked_types(p)
         p.set_defaults(_run=run)
@@ -148,10 +171,25 @@ def _load_subcommands() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``predef ARGV``; returns the exit status (2: bad input, 130: interrupted).
+    """Run ``predef ARGV``; returns the exit status (2: bad input, 130: interrupted, 141: the
+    reader of stdout went away, as with ``predef info | head``).
 
     argparse exits with 2 itself on a bad value (SystemExit); called in-process, catch it.
     """
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # stdout's reader closed it: end quietly, as a shell tool does (SIGPIPE's status);
+        # point stdout at /dev/null so the interpreter's final flush does not fail again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+
+
+def _main(argv: list[str] | None) -> int:
+    from agents.provenance import recorded_command
+
+    words = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the subcommand, not by the top-level parser
@@ -165,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
         if run_dir is not None and getattr(args, run_dir, None) is not None:
             check_run_dir(getattr(args, run_dir), getattr(args, "overwrite", False),
                           f"--{run_dir.replace('_', '-')}")
-        return int(args._run(args) or 0)
+        with recorded_command(["predef", *words]):
+            return int(args._run(args) or 0)
     except ConfigError as exc:
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2

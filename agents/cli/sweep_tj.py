@@ -13,7 +13,11 @@ def _add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tj", type=float, nargs="+", required=True, metavar="T_J",
                    help="predefined times T_j in s, each > 0")
     p.add_argument("--hold", choices=HOLDS, default="p",
-                   help="hold p fixed, or p*T_j fixed (p = p0 T0/T_j)")
+                   help="what stays fixed as T_j moves. p (the default): the design as the paper "
+                        "prints it, changing only T_j, so the gains scale as 1/T_j: this asks "
+                        "whether T_j alone is a settling-time setting. pT: p*T_j held at the "
+                        "config's value (p = p0 T0/T_j), so the gains stay put and only the "
+                        "exponents 1 +- 2p move; a T_j needing p >= 0.5 is reported inadmissible")
     p.add_argument("--n", type=int, default=100, help="random start states per T_j")
     p.add_argument("--seed", type=int, default=0, help="seed of the start-state draw")
     p.add_argument("--band", type=float, default=None, help="settling band, rad (default: config)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from agents.cli._base import add_out, command, parse_kv
 from agents.cli.arguments import controller_config_arg, run_config_arg, train_config_arg
@@ -43,7 +44,7 @@ def _run_train(args: argparse.Namespace) -> int:
                         timesteps=args.timesteps, seed=args.seed, out=args.out,
                         run_config=args.run_config, controller=args.controller,
                         env_overrides=parse_kv(args.env, "--env"), overrides=parse_kv(args.set, "--set"),
-                        progress_bar=not (args.no_progress_bar or args.quiet),
+                        progress_bar=not (args.no_progress_bar or args.quiet) and sys.stderr.isatty(),
                         verbose=args.verbose, backend=args.backend, overwrite=args.overwrite)
     except KeyboardInterrupt:  # train() saved the last checkpoint and said where
         return 130

@@ -32,8 +32,9 @@ def _add_tune(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", default="tpe", choices=sorted(SAMPLERS))
     p.add_argument("--pruner", default="median", choices=sorted(PRUNERS))
     p.add_argument("--config-out", default=None,
-                   help="tuned train config (default: configs/train/tuned/, named by algo, "
-                        "residual, base and task)")
+                   help="where to write the tuned train config (default: inside --out, named "
+                        "ALGO[_residual[_BASE]]_TASK.yaml); nothing is written into the installed "
+                        "package's configs")
 
 
 @command("tune", "tune PPO/SAC/TD3 hyperparameters with Optuna (local file or shared PostgreSQL study)")(

@@ -25,6 +25,7 @@ from agents.experiments.evaluate import (
 from agents.experiments.plots import plot_compare
 from agents.outputs import check_run_dir, run_directory, write_csv, write_json
 from agents.policy import policy_label, split_label
+from agents.provenance import portable_values
 from agents.run_config import RunConfig
 from predef_env.config import ConfigError
 
@@ -92,12 +93,12 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
         summary, ep_rows, first = evaluate_episodes(spec, run_cfg, episodes, seed, fixed_x0, path, True,
                                                     batched, progress)
         trajs[label] = first
-        rows.append({"policy": label, "policy_spec": split_label(spec)[1],
+        rows.append({"policy": label, "policy_spec": portable_values(split_label(spec)[1]),
                      **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
                      "IAE cvar10": summary["iae"]["cvar10"]})
         files.append((label, ep_rows, summary))
     if out is not None:
-        with run_directory(out, overwrite) as tmp:
+        with run_directory(out, overwrite, config=run_cfg) as tmp:
             for label, ep_rows, summary in files:
                 write_csv(ep_rows, tmp / label / "episodes.csv")
                 write_json(summary, tmp / label / "summary.json")

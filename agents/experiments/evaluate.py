@@ -30,6 +30,7 @@ from agents.experiments.seeding import episode_seeds
 from agents.outputs import run_directory, write_csv, write_json
 from agents.policy import load_policy, policy_label, split_label
 from agents.progress import progress_bar
+from agents.provenance import portable_values
 from agents.run_config import RunConfig, controller_dict, make_env, resolve_run_config
 from predef_env.config import ConfigError
 from predef_env.tasks import normalized_score, reference_returns
@@ -46,7 +47,7 @@ def _resolved(run_cfg: RunConfig, env: Any, config_path: str | None) -> dict[str
         ctrl = controller_dict(run_cfg)
     except ConfigError:
         ctrl = None
-    return {"config": config_path, "env": env.resolved_config(), "controller": ctrl,
+    return {"config": portable_values(config_path), "env": env.resolved_config(), "controller": ctrl,
             "band": run_cfg.band}
 
 
@@ -145,7 +146,7 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
     ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
     """
     run_cfg, path = default_run_config(run_cfg, [policy_spec])
-    with (contextlib.nullcontext() if out is None else run_directory(out, overwrite)) as tmp:
+    with (contextlib.nullcontext() if out is None else run_directory(out, overwrite, config=run_cfg)) as tmp:
         summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path,
                                              False, batched, progress)
         if tmp is not None:
@@ -176,8 +177,9 @@ def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, f
                       progress: bool = False):
     rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first, batched,
                                        progress)
-    summary: dict[str, Any] = {"policy": policy_label(spec), "policy_spec": split_label(spec)[1],
-                               "config": path, "n_episodes": episodes, "seed": seed,
+    summary: dict[str, Any] = {"policy": policy_label(spec),
+                               "policy_spec": portable_values(split_label(spec)[1]),
+                               "config": portable_values(path), "n_episodes": episodes, "seed": seed,
                                "band": run_cfg.band, "fixed_x0": fixed_x0, "metrics": names}
     summary.update(_summaries(rows, names))
     summary["resolved_config"] = _resolved(run_cfg, make_env(run_cfg), path)

@@ -25,6 +25,7 @@ from agents.experiments.plots import plot_montecarlo
 from agents.experiments.seeding import episode_seeds
 from agents.outputs import check_run_dir, run_directory, write_json
 from agents.policy import policy_label
+from agents.provenance import portable_values
 from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
 
@@ -176,11 +177,11 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
         "seed": seed,
         "t_final": env1.n_steps * env1.dt,
         "policy": policy_label(policy_spec),
-        "config": path,
+        "config": portable_values(path),
         "backend": res.backend,
     }
     if out is not None:
-        with run_directory(out, overwrite) as out:
+        with run_directory(out, overwrite, config=run_cfg) as out:
             _write_montecarlo(out, summary, res, x0, eta0, env1.n_steps * env1.dt, plots)
     return summary
 

@@ -107,7 +107,7 @@ def simulate(run_config: RunConfig | str | Path, out_dir: str | Path, dt: float 
     """
     if isinstance(dpi, bool) or not isinstance(dpi, int) or dpi < 1:
         raise ConfigError(f"dpi must be an integer >= 1, got {dpi!r}")
-    with run_directory(out_dir, overwrite) as out:
+    with run_directory(out_dir, overwrite, config=run_config) as out:
         return _simulate_into(out, run_config, dt, progress, t_final, figures, dpi)
 
 

@@ -38,6 +38,7 @@ from agents.experiments.montecarlo import ETA_RANGE, NORM_RANGE, montecarlo_star
 from agents.experiments.plots import plot_tj_sweep
 from agents.experiments.seeding import episode_seeds
 from agents.outputs import check_run_dir, run_directory, write_json
+from agents.provenance import portable_values
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_env
 from predef_env.config import ConfigError
 
@@ -190,7 +191,7 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
         })
         rows.append(row)
     if out is not None:
-        with run_directory(out, overwrite) as tmp:
+        with run_directory(out, overwrite, config=run_cfg) as tmp:
             _write(rows, tmp, path, hold, seed, band, p0, T0, env0.dt)
             if plots:
                 plot_tj_sweep(rows, tmp / "tj_sweep.png", f"{path or ''}, dt {env0.dt:g} s",
@@ -227,5 +228,5 @@ def _write(rows: list[dict[str, Any]], out: Path, path: str | None, hold: str, s
     header = (f"<!-- {path}, hold {hold} (config p = {p0:g}, T_j = {T0:g} s), n = {n} start "
               f"states (seed {seed}), dt {dt:g} s, band {band:g} rad -->")
     (out / "table.md").write_text(tj_markdown(rows, header))
-    write_json({"config": path, "dt": dt, "hold": hold, "seed": seed, "band": band, "p0": p0, "T0": T0,
-                "rows": rows}, out / "summary.json")
+    write_json({"config": portable_values(path), "dt": dt, "hold": hold, "seed": seed, "band": band,
+                "p0": p0, "T0": T0, "rows": rows}, out / "summary.json")

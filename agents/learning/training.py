@@ -86,6 +86,7 @@ from agents.learning.model import (
 )
 from agents.outputs import check_run_dir, write_json
 from agents.paths import resolve_config
+from agents.provenance import write_provenance
 from agents.run_config import controller_dict
 from predef_env.config import ConfigError, check_int, dump_yaml, load_yaml
 
@@ -158,6 +159,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     from agents.learning.model import algo_class
     from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
 
+    started = time.time()
     cfg = load_train_config(algo, config_path, overrides)
     if run_config is not None:
         cfg["run_config"] = str(resolve_config(run_config, "run", what="run_config"))
@@ -264,6 +266,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
                "initial_max_abs_action": initial_action, "n_envs": n_envs, "backend": backend,
                "resumed_from_steps": ckpt.steps if ckpt is not None else None,
                "torch_threads": int(cfg["torch_threads"]), "platform": platform.platform()}
+    write_provenance(out, resolved, started)
     write_json(summary, out / "train_summary.json")  # last: the run is complete
     venv.close()
     eval_env.close()

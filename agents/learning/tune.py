@@ -31,15 +31,14 @@ from pathlib import Path
 from typing import Any
 
 from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, normalise_url, open_storage, open_study
-from agents.learning.config import DEFAULT_TRAIN_DIR, load_train_config
+from agents.learning.config import load_train_config
 from agents.outputs import dumps_json
 from agents.paths import CONFIG_DIR, rel_path
 from predef_env.config import ConfigError, dump_yaml, load_yaml
 
 __all__ = ["tune", "SEARCH_SPACES", "SAMPLERS", "PRUNERS", "TASK_RUN_CONFIGS", "task_run_config",
-           "check_hyperparams", "tuned_config_path"]
+           "check_hyperparams", "tuned_config_name"]
 
-TUNED_DIR = DEFAULT_TRAIN_DIR / "tuned"
 # --env ID -> run config (env_id + the paper controller as base; configs/tasks/)
 TASK_RUN_CONFIGS: dict[str, Path] = {
     f"predef_env/{name}": CONFIG_DIR / "tasks" / f"{name}.yaml"
@@ -187,14 +186,16 @@ def _positive(name: str, value: int) -> int:
     return int(value)
 
 
-def tuned_config_path(algo: str, residual: bool, env_id: str | None, controller: str | Path | None) -> Path:
-    """``configs/train/tuned/<algo>[_residual[_<base>]]_<task>.yaml`` (task: id without
-    namespace, or ``default`` = the train YAML's run config)."""
+def tuned_config_name(algo: str, residual: bool, env_id: str | None, controller: str | Path | None) -> str:
+    """``<algo>[_residual[_<base>]]_<task>.yaml`` (task: id without namespace, or ``default`` =
+    the train YAML's run config): the tuned config's file name, inside ``--out`` unless
+    ``--config-out`` names another place (the shipped ``configs/train/tuned/`` files carry the
+    same names; copying one there is a deliberate step, never a side effect of a run)."""
     task = env_id.split("/")[-1] if env_id else "default"
     name = algo + ("_residual" if residual else "")
     if residual and controller is not None:
         name += "_" + Path(controller).stem
-    return TUNED_DIR / f"{name}_{task}.yaml"
+    return f"{name}_{task}.yaml"
 
 
 # --- the library function ------------------------------------------------------------------------
@@ -219,7 +220,7 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
         n_evaluations: EvalCallback evaluations per trial (the pruner's reports).
         seed: the training seed of every trial (and the sampler's).
         sampler, pruner: keys of :data:`SAMPLERS` / :data:`PRUNERS`.
-        config_out: the tuned train config (default :func:`tuned_config_path`).
+        config_out: the tuned train config (default ``out /`` :func:`tuned_config_name`).
         callbacks: extra Optuna ``(study, trial)`` callbacks.
 
     Returns:
@@ -240,7 +241,7 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
     space = SEARCH_SPACES[algo]
     check_hyperparams(algo, cfg, _probe_space(algo, residual))
     out = Path(out)
-    config_out = Path(config_out) if config_out is not None else tuned_config_path(
+    config_out = Path(config_out) if config_out is not None else out / tuned_config_name(
         algo, residual, env_id, controller)
     record = {"command": "tune", "algo": algo, "residual": bool(residual), "env": env_id,
               "timesteps": timesteps, "config": rel_path(cfg["config_path"]),

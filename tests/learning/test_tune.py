@@ -159,3 +159,22 @@ def test_search_spaces_tune_the_action_scale_and_load_as_train_configs(algo, res
             hp = {**cfg["hyperparams"], **cfg["residual" if residual else "scratch"]["hyperparams"]}
             assert hp["gradient_steps"] % hp["train_freq"] == 0
         study.tell(trial, 0.0)
+
+
+def _snapshot(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and "__pycache__" not in p.parts}
+
+
+def test_tune_writes_nothing_outside_out_by_default(tmp_path):
+    """Without --config-out the tuned config goes inside --out; the shipped configs (the
+    installed package's data) are byte-for-byte what they were."""
+    from agents.paths import CONFIG_DIR
+
+    before = _snapshot(CONFIG_DIR)
+    out = tmp_path / "tune"
+    argv = ["tune", "--algo", "ppo", "--study", "s", "--out", str(out), *TINY, "--trials", "1"]
+    assert main(argv) == 0
+    assert _snapshot(CONFIG_DIR) == before
+    assert (out / "ppo_default.yaml").is_file()
+    load_train_config("ppo", out / "ppo_default.yaml")  # a valid train config
