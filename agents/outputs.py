@@ -38,7 +38,7 @@ import numpy as np
 
 from predef_env.config import ConfigError, to_dict
 
-__all__ = ["run_directory", "check_run_dir", "write_json", "dumps_json", "read_json",
+__all__ = ["run_directory", "check_run_dir", "write_provenance", "write_json", "dumps_json", "read_json",
            "strict_json_value", "restrict_json_file", "write_csv", "NONFINITE_STRINGS"]
 
 NONFINITE_STRINGS = {"Infinity": math.inf, "-Infinity": -math.inf, "NaN": math.nan}
@@ -99,8 +99,6 @@ def run_directory(out: str | os.PathLike, overwrite: bool = False, config: Any =
         overwrite: replace an ``out`` that already holds files.
         config: the run's resolved config, recorded in ``provenance.json``.
     """
-    from agents.provenance import write_provenance
-
     path = check_run_dir(out, overwrite).absolute()
     started = time.time()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -119,6 +117,21 @@ def run_directory(out: str | os.PathLike, overwrite: bool = False, config: Any =
         shutil.rmtree(old, ignore_errors=True)
     else:
         os.replace(tmp, path)
+
+
+def write_provenance(folder: str | os.PathLike, config: Any = None, started: float | None = None) -> Path:
+    """Write :func:`agents.provenance.provenance` to ``folder/provenance.json``; returns the file.
+
+    Args:
+        folder: the run directory.
+        config: the run's resolved config.
+        started: when the run started (``time.time()``); None: now.
+    """
+    from agents.provenance import PROVENANCE_FILE, provenance
+
+    path = Path(folder) / PROVENANCE_FILE
+    write_json(provenance(config, started), path)
+    return path
 
 
 # --------------------------------------------------------------------------- JSON and CSV

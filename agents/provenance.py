@@ -1,7 +1,8 @@
 """``provenance.json``: what made a run directory, written beside every command's results.
 
 Every run directory a command writes (:func:`agents.outputs.run_directory`, and ``predef
-train``'s resumable run folder) holds one small ``provenance.json``::
+train``'s resumable run folder, both through :func:`agents.outputs.write_provenance`) holds
+one small ``provenance.json``::
 
     {"argv": ["predef", "evaluate", "--policy", "tuned", ...],   # as typed (paths portable)
      "command": "predef evaluate --policy tuned ...",            # the same, one shell line
@@ -33,8 +34,7 @@ from typing import Any
 
 from agents.paths import PROJECT_ROOT, portable_path
 
-__all__ = ["PROVENANCE_FILE", "provenance", "write_provenance", "recorded_command", "portable_values",
-           "git_state"]
+__all__ = ["PROVENANCE_FILE", "provenance", "recorded_command", "portable_values", "git_state"]
 
 PROVENANCE_FILE = "provenance.json"
 # the packages whose versions decide a result (numbers, models, statistics)
@@ -121,12 +121,3 @@ def provenance(config: Any = None, started: float | None = None) -> dict[str, An
             "config": portable_values(to_dict(config)) if config is not None else None,
             "git": git_state(), "python": platform.python_version(), "packages": _versions(),
             "started": _iso(start), "ended": _iso(end), "wall_s": round(end - start, 3)}
-
-
-def write_provenance(folder: str | os.PathLike, config: Any = None, started: float | None = None) -> Path:
-    """Write :func:`provenance` to ``folder/provenance.json``; returns the file."""
-    from agents.outputs import write_json
-
-    path = Path(folder) / PROVENANCE_FILE
-    write_json(provenance(config, started), path)
-    return path

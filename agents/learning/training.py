@@ -84,9 +84,8 @@ from agents.learning.model import (
     hyperparams,
     make_model,
 )
-from agents.outputs import check_run_dir, write_json
+from agents.outputs import check_run_dir, write_json, write_provenance
 from agents.paths import resolve_config
-from agents.provenance import write_provenance
 from agents.run_config import controller_dict
 from predef_env.config import ConfigError, check_int, dump_yaml, load_yaml
 
