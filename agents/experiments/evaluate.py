@@ -28,7 +28,8 @@ from agents.experiments.metrics import summarize
 from agents.experiments.rollout import Trajectory, run_episode
 from agents.experiments.seeding import episode_seeds
 from agents.outputs import run_directory, write_csv, write_json
-from agents.policy import load_policy, policy_label, split_label
+from agents.policy import (load_policy, policy_label, policy_run_config, resolve_policy,
+                           split_label, task_run_config)
 from agents.progress import progress_bar
 from agents.provenance import portable_values
 from agents.run_config import RunConfig, controller_dict, make_env, resolve_run_config
@@ -60,10 +61,10 @@ def _summaries(rows: list[dict[str, Any]], names: Sequence[str]) -> dict[str, di
 
 
 def batched_by_default(spec: str) -> bool:
-    """Whether ``spec`` is evaluated batched by default: trained-model directories are
-    (one vector env, one batched predict per step); analytic and YAML controllers keep the
-    per-episode path of their recorded results."""
-    return Path(split_label(spec)[1]).is_dir()
+    """Whether ``spec`` is evaluated batched by default: trained models are (one vector env,
+    one batched predict per step); analytic and YAML controllers keep the per-episode path
+    of their recorded results."""
+    return resolve_policy(spec).learned
 
 
 def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
@@ -118,14 +119,15 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
 def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, episodes: int = 20,
              seed: int = 0, out: str | Path | None = None, fixed_x0: bool = False,
              batched: bool | None = None, overwrite: bool = False,
-             progress: bool = False) -> dict[str, Any]:
+             progress: bool = False, env_id: str | None = None) -> dict[str, Any]:
     """Evaluate one policy on seeded episodes; returns (and writes to ``out``) the summary.
 
     Args:
-        policy_spec: see :func:`load_policy` (``analytic``, a YAML, a model directory).
-        run_cfg: a :class:`RunConfig` or the path of a run config YAML; None for a trained
-            model directory: the run config it was trained on, with its evaluation settings
-            (:func:`default_run_config`).
+        policy_spec: see :func:`agents.policy.load_policy` (``analytic``, a name such as
+            ``tuned`` or ``best:<task>``, a YAML, a model directory, an rl_zoo3 folder, a zip).
+        run_cfg: a :class:`RunConfig` or the path of a run config YAML; None for a policy
+            that brings its own (a trained model directory: the run config it was trained
+            on, with its evaluation settings; see :func:`default_run_config`).
         episodes: number of episodes (>= 1).
         seed: master seed S; episode i uses ``episode_seeds(S, episodes)[i]``.
         out: output folder for ``episodes.csv`` and ``summary.json`` (None: write nothing).
@@ -136,6 +138,8 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
         overwrite: replace an ``out`` that already holds files (else a ConfigError before
             running); ``out`` is written through :func:`agents.outputs.run_directory`.
         progress: a progress bar over episodes (on a terminal only).
+        env_id: the registered id an SB3 zip was trained on (``--env``), which is then the
+            evaluated environment (see :func:`default_run_config`).
 
     Returns the summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
     :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
@@ -145,7 +149,7 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
     ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
     ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
     """
-    run_cfg, path = default_run_config(run_cfg, [policy_spec])
+    run_cfg, path = default_run_config(run_cfg, [policy_spec], env_id)
     with (contextlib.nullcontext() if out is None else run_directory(out, overwrite, config=run_cfg)) as tmp:
         summary, rows, _ = evaluate_episodes(policy_spec, run_cfg, episodes, seed, fixed_x0, path,
                                              False, batched, progress)
@@ -155,21 +159,31 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
     return summary
 
 
-def default_run_config(run_cfg: RunConfig | str | Path | None, specs: list[str]
-                       ) -> tuple[RunConfig, str | None]:
+def default_run_config(run_cfg: RunConfig | str | Path | None, specs: list[str],
+                       env_id: str | None = None) -> tuple[RunConfig, str | None]:
     """The run config (and its path) of an evaluation: ``run_cfg`` if given, else that of the
-    first trained-model directory among ``specs`` (its ``resolved_config.yaml``:
-    :func:`agents.learning.loader.model_run_config`; the path is then the directory's)."""
-    if run_cfg is not None:
-        return resolve_run_config(run_cfg)
-    for spec in specs:
-        folder = Path(split_label(spec)[1])
-        if folder.is_dir() and (folder / "resolved_config.yaml").is_file():
-            from agents.learning.loader import model_run_config  # noqa: PLC0415
+    first policy among ``specs`` that brings one (:func:`agents.policy.policy_run_config`: a
+    trained-model directory's ``resolved_config.yaml``, then the path is the directory's; an
+    rl_zoo3 run's env id and ``env_kwargs``), else ``env_id``'s
+    (:func:`agents.policy.task_run_config`).
 
-            return model_run_config(folder), str(folder / "resolved_config.yaml")
-    raise ConfigError("--config is needed unless a policy is a trained-model directory "
-                      "(with resolved_config.yaml)")
+    ``env_id`` (``--env``) is the registered id an SB3 zip was trained on; with ``run_cfg`` it
+    must be the run config's.
+    """
+    if run_cfg is not None:
+        run, path = resolve_run_config(run_cfg)
+        if env_id is not None and run.env_id != env_id:
+            raise ConfigError(f"--env {env_id!r} is not the env_id of --config "
+                              f"({run.env_id!r}); give one of them")
+        return run, path
+    for spec in specs:
+        found = policy_run_config(spec, env_id)
+        if found is not None:
+            return found
+    if env_id is not None:
+        return task_run_config(env_id), None
+    raise ConfigError("--config is needed unless a policy brings its own environment (a "
+                      "trained-model directory, an rl_zoo3 run folder) or --env names one")
 
 
 def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,

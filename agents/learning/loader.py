@@ -4,7 +4,9 @@
 ``best_model.zip``) and the VecNormalize statistics, rebuilds the residual base controller
 for the environment it will act in, and returns a :class:`LearnedPolicy`, which follows
 :class:`agents.policy.Policy`: raw observation (obs_dim,) or (n, obs_dim) in, u (rad/s^3)
-out. :func:`agents.policy.load_policy` calls it for a directory spec.
+out. :func:`load_run_policy` (what :func:`agents.policy.load_policy` calls for a run
+directory) puts it on the observations of the environment it acts in: the RL ids observe the
+entries scaled (``normalize_obs=True``) while every agent trained on raw ones.
 """
 
 from __future__ import annotations
@@ -22,11 +24,12 @@ from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
 from agents.learning.residual import rescale_map, residual_input, residual_units, u_per_action
 from agents.paths import CONFIG_DIR
-from agents.run_config import RunConfig, controller_dict, load_run_config, make_controller, make_env
+from agents.run_config import (RunConfig, controller_dict, env_settings, load_run_config,
+                               make_controller, make_env)
 from predef_env.config import ConfigError, load_yaml
 
-__all__ = ["LearnedPolicy", "load_policy_dir", "model_run_config", "deterministic_actor",
-           "saved_actor"]
+__all__ = ["LearnedPolicy", "load_policy_dir", "load_run_policy", "model_run_config",
+           "env_kwargs_of", "deterministic_actor", "saved_actor", "saved_mlp"]
 
 
 class LearnedPolicy:
@@ -39,7 +42,9 @@ class LearnedPolicy:
     divided by :func:`~agents.learning.residual.u_per_action` of the trained env, as the
     trainers' wrappers do) or the ``RescaleAction`` map onto [-u_limit, u_limit] (from scratch;
     ``u_limit_resolved`` is already in the env's action units). ``reset(seed)`` resets the
-    base controller. ``eta_hat`` exposes the base controller's estimates (residual only).
+    base controller. ``eta_hat`` exposes the base controller's estimates (residual only);
+    ``last_u_base`` is the base controller's action (n, 1) of the latest ``predict`` (None
+    from scratch).
     ``model`` may be a ``functools.partial`` that loads it (:func:`load_policy_dir` with
     ``actor``, the float64 deterministic actor, given): it is loaded on first use, i.e. for
     stochastic actions only.
@@ -51,6 +56,7 @@ class LearnedPolicy:
         self.vecnormalize = vecnormalize
         self.resolved = dict(resolved)
         self.base_policy = base_policy
+        self.last_u_base: np.ndarray | None = None
         self.residual = bool(resolved["residual_agent"])
         self.keep = np.asarray(resolved["feature_indices"], dtype=np.int64)
         self.obs_dim = int(resolved["obs_dim"])
@@ -126,6 +132,7 @@ class LearnedPolicy:
                 self.reset()
             ub, _ = self.base_policy.predict(raw, state=None, episode_start=es, deterministic=True)
             u_base = np.asarray(ub, dtype=np.float64).reshape(-1, 1)
+        self.last_u_base = u_base  # what an exported residual network takes as its u_base
         feat = self.features(obs2, u_base)
         if deterministic and self._actor is not None:
             a = self._actor(feat)
@@ -139,6 +146,20 @@ class LearnedPolicy:
         return (u[0] if single else u), state
 
 
+# what load_policy_dir and model_run_config read from resolved_config.yaml
+_RESOLVED_KEYS = ("algo", "residual_agent", "feature_indices", "obs_dim", "run_config_resolved")
+
+
+def read_resolved(path: Path) -> dict[str, Any]:
+    """``path/resolved_config.yaml``; ConfigError naming a key it lacks."""
+    resolved = load_yaml(path / "resolved_config.yaml")
+    missing = [k for k in _RESOLVED_KEYS if k not in resolved]
+    if missing:
+        raise ConfigError(f"{path / 'resolved_config.yaml'} lacks {missing}: not a run "
+                          "directory written by predef train")
+    return resolved
+
+
 def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> LearnedPolicy:
     """Load a run directory written by :func:`train` as a Policy on raw observations.
 
@@ -150,7 +171,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
         which: "final" (model.zip) or "best" (best_model.zip, the best EvalCallback mean).
     """
     path = Path(path)
-    resolved = load_yaml(path / "resolved_config.yaml")
+    resolved = read_resolved(path)
     if which not in ("final", "best"):
         raise ConfigError(f"which must be 'final' or 'best', got {which!r}")
     model_file, vn_file = run_files(path, which)
@@ -178,6 +199,44 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
             env = make_env(run, **eval_env_settings(resolved))
         base_policy = make_controller(run, env.unwrapped if hasattr(env, "unwrapped") else env)
     return LearnedPolicy(model, vecnormalize, resolved, base_policy, actor)
+
+
+def load_run_policy(path: str | Path, env: Any = None, which: str = "final") -> Any:
+    """A ``predef train`` run directory as a Policy on the observations ``env`` emits.
+
+    :func:`load_policy_dir` on ``env`` (None: the model's own evaluation environment,
+    :func:`model_run_config`), wrapped in
+    :class:`~agents.control.task_adapter.RawObservationPolicy` where ``env`` scales its
+    observations (the RL ids, ``normalize_obs=True``): the trainers build their envs with
+    ``normalize_obs=False`` and normalise with VecNormalize, so the network and the residual
+    base controller read raw entries. The returned policy carries ``env_id`` and
+    ``env_kwargs`` (:func:`env_kwargs_of`): ``gym.make(policy.env_id, **policy.env_kwargs)``
+    is the environment it was trained for.
+    """
+    from agents.control.task_adapter import RawObservationPolicy, TaskAdapter  # noqa: PLC0415
+
+    path = Path(path)
+    run = model_run_config(path)
+    if env is None:
+        env = make_env(run)
+    policy = load_policy_dir(path, env, which)
+    base = getattr(env, "unwrapped", env)
+    if getattr(getattr(base, "config", None), "normalize_obs", False):
+        if isinstance(policy.base_policy, TaskAdapter):  # the base reads raw entries too
+            policy.base_policy.obs_scale = None
+        policy = RawObservationPolicy(policy, env)
+    policy.env_id = run.env_id
+    policy.env_kwargs = env_kwargs_of(run)
+    return policy
+
+
+def env_kwargs_of(run: RunConfig) -> dict[str, Any]:
+    """The settings of ``run.env`` that differ from its registered id's (all of them
+    without an id): what ``gym.make(run.env_id, **kwargs)`` needs on top."""
+    if run.env_id is None:
+        return dict(run.env)
+    registered = env_settings(RunConfig(env_id=run.env_id))
+    return {k: v for k, v in run.env.items() if registered.get(k, object()) != v}
 
 
 def deterministic_actor(model: Any):
@@ -212,13 +271,20 @@ def deterministic_actor(model: Any):
     return _numpy_actor(layers)
 
 
-def _numpy_actor(layers: list[tuple[str, Any, Any]]):
-    """features (n, d) -> a (n, k): ``layers`` ((kind, W^T, b), float64) applied in turn."""
+class NumpyMLP:
+    """features (n, d) -> a (n, k): ``layers`` ((kind, W^T, b), float64) applied in turn.
 
-    def act(features: np.ndarray) -> np.ndarray:
+    ``kind`` is ``linear`` (``h @ W^T + b``), ``tanh`` or ``relu``; :mod:`agents.learning.export`
+    writes the same layers as an ONNX or TorchScript graph.
+    """
+
+    def __init__(self, layers: list[tuple[str, Any, Any]]):
+        self.layers = layers
+
+    def __call__(self, features: np.ndarray) -> np.ndarray:
         h = np.asarray(features, dtype=np.float64)
         h = h.reshape(h.shape[0], -1)
-        for kind, weight, bias in layers:
+        for kind, weight, bias in self.layers:
             if kind == "linear":
                 h = h @ weight
                 if bias is not None:
@@ -229,20 +295,33 @@ def _numpy_actor(layers: list[tuple[str, Any, Any]]):
                 h = np.maximum(h, 0.0)
         return h
 
-    return act
+
+def _numpy_actor(layers: list[tuple[str, Any, Any]]) -> NumpyMLP:
+    return NumpyMLP(layers)
 
 
-def saved_actor(model_file: str | Path):
+def saved_actor(model_file: str | Path) -> NumpyMLP | None:
     """:func:`deterministic_actor` of a saved SB3 MLP model, from its weights alone, or None.
 
     Reads ``model.zip``'s policy weights (SB3's ``load_from_zip_file``) without building the
     model: building it builds its optimiser, whose first call imports ``torch._dynamo``
-    (seconds of start-up that inference does not need). The MLP (``MlpPolicy``: PPO's
-    ``mlp_extractor.policy_net`` then ``action_net``, SAC's ``actor.latent_pi`` then
-    ``actor.mu`` then tanh, TD3's ``actor.mu``) is rebuilt from the Linear layers' weights
-    and the saved ``activation_fn`` (after every layer but the last, as SB3's
-    ``create_mlp``). None (the caller loads the model) for anything else: another features
-    extractor, gSDE, an activation other than tanh / ReLU.
+    (seconds of start-up that inference does not need). See :func:`saved_mlp`.
+    """
+    found = saved_mlp(model_file)
+    return None if found is None else found[0]
+
+
+def saved_mlp(model_file: str | Path) -> tuple[NumpyMLP, bool, dict[str, Any]] | None:
+    """The deterministic actor of a saved SB3 MLP model, whether it squashes, and its data.
+
+    The MLP (``MlpPolicy``: PPO's ``mlp_extractor.policy_net`` then ``action_net``, SAC's
+    ``actor.latent_pi`` then ``actor.mu`` then tanh, TD3's ``actor.mu``) is rebuilt from the
+    Linear layers' weights and the saved ``activation_fn`` (after every layer but the last,
+    as SB3's ``create_mlp``). Returns ``(actor, squash, data)``: ``squash`` is True where
+    the actor ends in tanh (SAC, TD3: SB3 then unscales the action onto the action space;
+    PPO's mean is clipped to it instead), ``data`` the zip's saved attributes
+    (``observation_space``, ``action_space``, ...). None (the caller loads the model) for
+    anything else: another features extractor, gSDE, an activation other than tanh / ReLU.
     """
     import inspect
 
@@ -292,7 +371,7 @@ def saved_actor(model_file: str | Path):
             layers.append((kinds[activation], None, None))
     if squash:
         layers.append(("tanh", None, None))
-    return _numpy_actor(layers)
+    return _numpy_actor(layers), squash, data
 
 
 def _numpy_layers(parts: list[Any]) -> list[tuple[str, Any, Any]] | None:
@@ -349,7 +428,7 @@ def model_run_config(path: str | Path) -> RunConfig:
     config's (when its YAML is still there).
     """
     path = Path(path)
-    resolved = load_yaml(path / "resolved_config.yaml")
+    resolved = read_resolved(path)
     run = resolved["run_config_resolved"]
     controller = resolved.get("controller_resolved")
     if controller is None and Path(resolved.get("run_config", "")).is_file():

@@ -129,7 +129,10 @@ def test_policy_resolver_errors(run_yaml: Path, tmp_path: Path, monkeypatch, cap
         load_policy(str(bad), cfg, env)
     model_dir = tmp_path / "model"
     model_dir.mkdir()
-    with monkeypatch.context() as patch, pytest.raises(ConfigError, match="load_policy_dir"):
+    with pytest.raises(ConfigError, match="folder without a model"):
+        load_policy(str(model_dir), cfg, env)
+    (model_dir / "resolved_config.yaml").write_text("algo: ppo\n")
+    with monkeypatch.context() as patch, pytest.raises(ConfigError, match="Stable-Baselines3"):
         patch.setitem(sys.modules, loader.__name__, None)  # import fails
         load_policy(str(model_dir), cfg, env)
     rc = main(["evaluate", "--policy", "nope", "--config", str(run_yaml), "--episodes", "1",
@@ -142,13 +145,14 @@ def test_policy_resolver_errors(run_yaml: Path, tmp_path: Path, monkeypatch, cap
 def test_model_directory_delegates_to_loader(run_yaml: Path, tmp_path: Path, monkeypatch) -> None:
     calls = []
 
-    def load_policy_dir(path, env):
+    def load_run_policy(path, env, which):
         calls.append(Path(path))
         return make_controller(load_run_config(run_yaml), env)
 
-    monkeypatch.setattr(loader, "load_policy_dir", load_policy_dir)
+    monkeypatch.setattr(loader, "load_run_policy", load_run_policy)
     model_dir = tmp_path / "ppo_run"
     model_dir.mkdir()
+    (model_dir / "resolved_config.yaml").write_text("algo: ppo\n")  # the layout is checked
     s = evaluate(str(model_dir), run_yaml, 1, 0)
     assert calls == [model_dir] and s["policy"] == "ppo_run"
     assert s["iae"]["mean"] == evaluate("analytic", run_yaml, 1, 0)["iae"]["mean"]
