@@ -180,21 +180,30 @@ def _wrapper_specs(spec: Any) -> list[tuple[type, dict[str, Any]]]:
 
 def _wrap(env: Any, spec: Any) -> tuple[Any, list[Any], list[Any]]:
     """``env`` in the zoo wrappers; (outermost, observation wrappers inner to outer, action
-    wrappers outer to inner). Wrappers that change more than observations or actions (or
-    rewards, which a policy never sees) are refused."""
+    wrappers outer to inner). Only wrappers that map one observation or one action without
+    keeping state (Gymnasium's ObservationWrapper / ActionWrapper with their own ``step``
+    and ``reset``: ``RescaleAction``, ``ClipAction``, ``FlattenObservation``, ...) and reward
+    wrappers (a policy never sees rewards) are taken; any other is refused."""
     obs_w, act_w = [], []
     for cls, kwargs in _wrapper_specs(spec):
-        with warnings.catch_warnings():  # e.g. RescaleAction's float64 bounds cast to float32
-            warnings.simplefilter("ignore", UserWarning)
-            env = cls(env, **kwargs)
-        if isinstance(env, gym.ObservationWrapper):
+        try:
+            with warnings.catch_warnings():  # e.g. RescaleAction's float64 bounds as float32
+                warnings.simplefilter("ignore", UserWarning)
+                env = cls(env, **kwargs)
+        except Exception as exc:  # noqa: BLE001  (any wrapper's own complaint, named)
+            raise ConfigError(f"env_wrapper {cls.__name__}{kwargs or ''} cannot wrap the env: "
+                              f"{type(exc).__name__}: {exc}") from None
+        stateless = not isinstance(env, gym.wrappers.NormalizeObservation)  # running stats
+        if isinstance(env, gym.ObservationWrapper) and cls.step is gym.ObservationWrapper.step \
+                and cls.reset is gym.ObservationWrapper.reset and stateless:
             obs_w.append(env)
-        elif isinstance(env, gym.ActionWrapper):
+        elif isinstance(env, gym.ActionWrapper) and cls.step is gym.ActionWrapper.step \
+                and cls.reset is gym.Wrapper.reset:
             act_w.insert(0, env)
         elif not isinstance(env, gym.RewardWrapper):
-            raise ConfigError(f"env_wrapper {cls.__module__}.{cls.__name__} changes more than "
-                              "observations or actions: a policy cannot redo it per step "
-                              "(evaluate it with rl_zoo3.enjoy)")
+            raise ConfigError(f"env_wrapper {cls.__module__}.{cls.__name__} keeps state or "
+                              "changes more than one observation or action: a policy cannot "
+                              "redo it per step (evaluate it with rl_zoo3.enjoy)")
     return env, obs_w, act_w
 
 
