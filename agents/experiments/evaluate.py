@@ -28,8 +28,14 @@ from agents.experiments.metrics import summarize
 from agents.experiments.rollout import Trajectory, run_episode
 from agents.experiments.seeding import episode_seeds
 from agents.outputs import run_directory, write_csv, write_json
-from agents.policy import (load_policy, policy_label, policy_run_config, resolve_policy,
-                           split_label, task_run_config)
+from agents.policy import (
+    load_policy,
+    policy_label,
+    policy_run_config,
+    resolve_policy,
+    split_label,
+    task_run_config,
+)
 from agents.progress import progress_bar
 from agents.provenance import portable_values
 from agents.run_config import RunConfig, controller_dict, make_env, resolve_run_config

@@ -21,11 +21,14 @@ when anything fails (ConfigError naming what is missing).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import inspect
 import io
 import json
 import os
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -336,12 +339,22 @@ def _torchscript_bytes(plan: ExportPlan) -> bytes:
     example = (torch.zeros(2, plan.obs_dim, dtype=torch.float32),)
     if plan.residual:
         example += (torch.zeros(2, 1, dtype=torch.float64),)
-    with torch.no_grad():  # straight-line arithmetic: tracing records it for any batch size
-        traced = torch.jit.trace(Exported().eval(), example, check_trace=False)
     buf = io.BytesIO()
-    torch.jit.save(traced, buf, _extra_files={"predef.json": json.dumps(plan.metadata,
-                                                                        default=_jsonable)})
+    # straight-line arithmetic: tracing records it for any batch size; torch 2.9+ marks
+    # torch.jit deprecated (in favour of torch.export), the format users asked for stays
+    with torch.no_grad(), _quiet_jit():
+        traced = torch.jit.trace(Exported().eval(), example, check_trace=False)
+        torch.jit.save(traced, buf, _extra_files={"predef.json": json.dumps(plan.metadata,
+                                                                            default=_jsonable)})
     return buf.getvalue()
+
+
+@contextlib.contextmanager
+def _quiet_jit() -> Iterator[None]:
+    """No torch.jit DeprecationWarnings (one per call otherwise) inside."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=DeprecationWarning, message=r"`torch\.jit")
+        yield
 
 
 def _jsonable(value: Any) -> Any:
@@ -382,7 +395,9 @@ def load_exported(source: str | os.PathLike | bytes, fmt: str | None = None):
         return run_onnx
     import torch
 
-    module = torch.jit.load(io.BytesIO(source) if isinstance(source, bytes) else os.fspath(source))
+    with _quiet_jit():
+        module = torch.jit.load(io.BytesIO(source) if isinstance(source, bytes)
+                                else os.fspath(source))
 
     def run_torch(obs: np.ndarray, u_base: np.ndarray | None = None) -> np.ndarray:
         args = [torch.as_tensor(np.asarray(obs, dtype=np.float32))]

@@ -24,8 +24,14 @@ from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
 from agents.learning.residual import rescale_map, residual_input, residual_units, u_per_action
 from agents.paths import CONFIG_DIR
-from agents.run_config import (RunConfig, controller_dict, env_settings, load_run_config,
-                               make_controller, make_env)
+from agents.run_config import (
+    RunConfig,
+    controller_dict,
+    env_settings,
+    load_run_config,
+    make_controller,
+    make_env,
+)
 from predef_env.config import ConfigError, load_yaml
 
 __all__ = ["LearnedPolicy", "load_policy_dir", "load_run_policy", "model_run_config",
