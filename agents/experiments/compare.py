@@ -66,7 +66,7 @@ def format_value(v: float, f: str) -> str:
 def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
             out: str | Path | None = None, episodes: int = 10, seed: int = 0,
             fixed_x0: bool = False, batched: bool | None = None, overwrite: bool = False,
-            progress: bool = False) -> list[dict[str, Any]]:
+            progress: bool = False, env_id: str | None = None) -> list[dict[str, Any]]:
     """Evaluate several policies on the same seeded episodes; one table, overlaid plots.
 
     Writes ``table.md`` and ``table.csv`` (one row per policy: means over episodes of IAE,
@@ -82,7 +82,7 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
     """
     if out is not None:
         check_run_dir(out, overwrite)
-    run_cfg, path = default_run_config(run_cfg, list(policies))
+    run_cfg, path = default_run_config(run_cfg, list(policies), env_id)  # env_id: --env
     if not policies:
         raise ConfigError("compare needs at least one policy")
     labels = [policy_label(p) for p in policies]

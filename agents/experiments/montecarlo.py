@@ -118,7 +118,7 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
                norm_range: tuple[float, float] = NORM_RANGE,
                eta_range: tuple[float, float] | None = ETA_RANGE,
                vector: str = "auto", plots: bool = True, overwrite: bool = False,
-               progress: bool = False) -> dict[str, Any]:
+               progress: bool = False, env_id: str | None = None) -> dict[str, Any]:
     """Monte Carlo check of the settling-time claim; returns (and writes) the summary.
 
     Start states: from ``x0_file`` (:func:`load_x0_file`, input order kept) or ``n`` draws
@@ -140,7 +140,7 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
     """
     if out is not None:
         check_run_dir(out, overwrite)  # refused before computing
-    run_cfg, path = default_run_config(run_cfg, [policy_spec])
+    run_cfg, path = default_run_config(run_cfg, [policy_spec], env_id)  # env_id: --env
     env1 = make_env(run_cfg)
     m, T = env1.order, env1.T
     band = run_cfg.band if band is None else float(band)
