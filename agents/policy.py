@@ -233,8 +233,8 @@ def policy_run_config(spec: str, env_id: str | None = None) -> tuple[RunConfig, 
     """The run config (and the path saved files record) a spec brings, or None.
 
     A ``predef train`` run: the config it was trained on with its evaluation settings
-    (:func:`agents.learning.loader.model_run_config`); an rl_zoo3 folder: its env id and
-    ``env_kwargs`` (:func:`agents.learning.zoo.zoo_run_config`); otherwise ``env_id``'s
+    (:func:`agents.learning.loader.model_run_config`); an rl_zoo3 folder: its env id's
+    with its ``env_kwargs`` (:func:`agents.learning.zoo.read_zoo_folder`); otherwise ``env_id``'s
     (:func:`task_run_config`), None without one.
     """
     src = resolve_policy(spec)
@@ -242,10 +242,11 @@ def policy_run_config(spec: str, env_id: str | None = None) -> tuple[RunConfig, 
         from agents.learning.loader import model_run_config  # noqa: PLC0415
 
         run, path = model_run_config(src.path), str(src.path / "resolved_config.yaml")
-    elif src.kind == "zoo":
-        from agents.learning.zoo import zoo_run_config  # noqa: PLC0415
+    elif src.kind == "zoo":  # its id's task config with the run's env_kwargs
+        from agents.learning.zoo import read_zoo_folder  # noqa: PLC0415
 
-        run, path = zoo_run_config(src.path), None
+        zoo = read_zoo_folder(src.path)
+        run, path = task_run_config(zoo.env_id).with_overrides(env=zoo.env_kwargs), None
     elif env_id is not None:
         return task_run_config(env_id), None
     else:

@@ -78,6 +78,26 @@ def add_optional_config_and_out(p: argparse.ArgumentParser) -> None:
     add_out(p)
 
 
+def add_policy(p: argparse.ArgumentParser, flag: str = "--policy", many: bool = False,
+               default: str | None = "analytic") -> None:
+    """``--policy`` (``--policies`` with ``many``; required where ``default`` is None): policy
+    specs, found while parsing, the names listed in the help
+    (:func:`agents.policy.policy_help`); and ``--env ID``, the registered id a bare SB3 zip
+    was trained on."""
+    from agents.cli.arguments import env_id_arg, policy_arg
+    from agents.policy import policy_help
+
+    if many:
+        p.add_argument(flag, nargs="+", required=True, type=policy_arg, metavar="SPEC",
+                       help=f"policy specs: {policy_help()}")
+    else:
+        p.add_argument(flag, default=default, required=default is None, type=policy_arg,
+                       metavar="SPEC", help=policy_help())
+    p.add_argument("--env", dest="env_id", default=None, type=env_id_arg, metavar="ID",
+                   help="registered id an SB3 .zip was trained on, then the environment "
+                        "(default: --config's, or the policy's own)")
+
+
 def add_batching(p: argparse.ArgumentParser) -> None:
     """``--batched`` / ``--per-episode`` (default: batched for trained-model directories)."""
     g = p.add_mutually_exclusive_group()
@@ -159,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
 # The modules whose subcommands ``predef`` offers (each registers through :func:`command`).
 SUBCOMMAND_MODULES = tuple(f"agents.cli.{name}" for name in (
     "info", "simulate", "evaluate", "montecarlo", "compare", "sweep_tj", "bound", "train", "tune",
-    "sweep", "report"))
+    "sweep", "report", "export"))
 
 
 def _load_subcommands() -> None:

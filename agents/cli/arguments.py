@@ -25,7 +25,7 @@ from predef_env.config import ConfigError
 
 __all__ = ["positive_int", "nonnegative_int", "seed_int", "positive_float", "nonnegative_float",
            "finite_float", "finite_int", "fraction", "existing_file", "run_config_arg",
-           "controller_config_arg", "train_config_arg", "DEST_TYPES"]
+           "controller_config_arg", "train_config_arg", "policy_arg", "env_id_arg", "DEST_TYPES"]
 
 
 def _fail(msg: str) -> None:
@@ -130,6 +130,26 @@ def _yaml_config_arg(kind: str, doc: str) -> Callable[[str], str]:
     check.__name__ = check.__qualname__ = f"{kind}_config_arg"
     check.__doc__ = doc
     return check
+
+
+def policy_arg(text: str) -> str:
+    """A policy spec (:func:`agents.policy.resolve_policy`: a name, a YAML, a model folder or
+    zip), found; the model itself is loaded when the command runs."""
+    from agents.policy import resolve_policy
+
+    return _config(text, resolve_policy)
+
+
+def env_id_arg(text: str) -> str:
+    """A registered predef_env id (``predef_env/QuantizedElectromechRL-v0``)."""
+    import gymnasium as gym
+
+    import predef_env  # noqa: F401  (registers the ids)
+
+    ids = sorted(i for i in gym.registry if i.startswith("predef_env/"))
+    if text not in ids:
+        _fail(f"must be a registered id, one of {ids}, got {text!r}")
+    return text
 
 
 controller_config_arg = _yaml_config_arg(

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from agents.cli._base import add_batching, add_optional_config_and_out, command
+from agents.cli._base import add_batching, add_optional_config_and_out, add_policy, command
 from agents.experiments.compare import compare, compare_markdown, default_run_config
 
 
 def _add_compare(p: argparse.ArgumentParser) -> None:
     add_optional_config_and_out(p)
-    p.add_argument("--policies", nargs="+", required=True, help="policy specs (LABEL=SPEC allowed)")
+    add_policy(p, "--policies", many=True)
     p.add_argument("--episodes", type=int, default=10, help="number of seeded episodes")
     p.add_argument("--seed", type=int, default=0, help="master seed")
     p.add_argument("--fixed-x0", action="store_true", help="start at the run config's x0")
@@ -20,7 +20,8 @@ def _add_compare(p: argparse.ArgumentParser) -> None:
 @command("compare", "compare policies on the same episodes: table.md/.csv and overlaid plots")(_add_compare)
 def _run_compare(args: argparse.Namespace) -> int:
     rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0,
-                   args.batched, overwrite=args.overwrite, progress=not args.quiet)
-    run_cfg, path = default_run_config(args.config, args.policies)
+                   args.batched, overwrite=args.overwrite, progress=not args.quiet,
+                   env_id=args.env_id)
+    run_cfg, path = default_run_config(args.config, args.policies, args.env_id)
     print(compare_markdown(rows, args.episodes, args.seed, path, run_cfg.band), end="")
     return 0

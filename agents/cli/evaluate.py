@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from agents.cli._base import add_batching, add_optional_config_and_out, command
+from agents.cli._base import add_batching, add_optional_config_and_out, add_policy, command
 from agents.experiments.evaluate import evaluate
 
 
 def _add_evaluate(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--policy", default="analytic",
-                   help="analytic | controller YAML | trained-model or residual-agent dir "
-                        "(optionally LABEL=SPEC)")
+    add_policy(p)
     add_optional_config_and_out(p)
     p.add_argument("--episodes", type=int, default=20, help="number of seeded episodes")
     p.add_argument("--seed", type=int, default=0, help="master seed (SeedSequence)")
@@ -23,7 +21,8 @@ def _add_evaluate(p: argparse.ArgumentParser) -> None:
 @command("evaluate", "evaluate a policy on seeded episodes: episodes.csv and summary.json")(_add_evaluate)
 def _run_evaluate(args: argparse.Namespace) -> int:
     s = evaluate(args.policy, args.config, args.episodes, args.seed, args.out, args.fixed_x0,
-                 batched=args.batched, overwrite=args.overwrite, progress=not args.quiet)
+                 batched=args.batched, overwrite=args.overwrite, progress=not args.quiet,
+                 env_id=args.env_id)
     score = (f", normalized score {s['normalized_score']['mean']:.1f}"
              if "normalized_score" in s else "")
     print(f"{s['policy']}: IAE mean {s['iae']['mean']:.4g} rad s, settled by T_j "

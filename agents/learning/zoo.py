@@ -33,11 +33,10 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-from agents.run_config import RunConfig
 from predef_env.config import ConfigError
 
-__all__ = ["ZooRun", "SB3Policy", "is_zoo_folder", "read_zoo_folder", "zoo_run_config",
-           "load_sb3_policy"]
+__all__ = ["ZooRun", "SB3Policy", "is_zoo_folder", "read_zoo_folder", "load_sb3_policy",
+           "check_spaces"]
 
 ZOO_FILES = ("config.yml", "args.yml")
 # zoo hyperparameters that change what the model sees in ways a per-row policy cannot redo
@@ -99,7 +98,7 @@ def read_zoo_folder(folder: str | Path, model: str | Path | None = None,
     """Read an rl_zoo3 run folder (the run folder, its params folder or a zip in it).
 
     Args:
-        folder: ``logs/ALGO/ENV_N`` or ``logs/ALGO/ENV_N/ENV``.
+        folder: ``logs/ALGO/ENV_N`` or ``logs/ALGO/ENV_N/ENV``, or a zip in them (the model).
         model: the zip to load (None: ``ENV.zip``, the final model, else ``best_model.zip``).
         env_id: the id when ``args.yml`` is missing (else it must agree with it).
 
@@ -108,6 +107,8 @@ def read_zoo_folder(folder: str | Path, model: str | Path | None = None,
             ``normalize`` is set, or a hyperparameter this loader cannot redo per row.
     """
     folder = Path(folder)
+    if folder.suffix == ".zip":  # one of the run's models
+        folder, model = folder.parent, folder
     params = _params_dir(folder)
     if params is None:
         raise ConfigError(f"{folder} is not an rl_zoo3 run folder (no ENV/config.yml, "
@@ -148,19 +149,6 @@ def read_zoo_folder(folder: str | Path, model: str | Path | None = None,
     return ZooRun(run_dir=run_dir, env_id=env_id, algo=args.get("algo"), model_file=Path(model),
                   vecnormalize_file=vn if vn.is_file() else None, env_kwargs=env_kwargs,
                   env_wrapper=config.get("env_wrapper"))
-
-
-def zoo_run_config(folder: str | Path) -> RunConfig:
-    """The run config an rl_zoo3 run is evaluated on: its id's
-    (:func:`agents.policy.task_run_config`) with the run's ``env_kwargs`` on top."""
-    from agents.policy import task_run_config  # noqa: PLC0415  (agents.policy imports this lazily)
-
-    run = read_zoo_folder(_folder_of(Path(folder)))
-    return task_run_config(run.env_id).with_overrides(env=run.env_kwargs)
-
-
-def _folder_of(path: Path) -> Path:
-    return path.parent if path.suffix == ".zip" else path
 
 
 def _wrapper_specs(spec: Any) -> list[tuple[type, dict[str, Any]]]:
@@ -350,7 +338,7 @@ def load_sb3_policy(path: str | Path, env: Any, zoo: bool = False,
     """
     path = Path(path)
     if zoo:
-        run = read_zoo_folder(_folder_of(path), path if path.suffix == ".zip" else None, env_id)
+        run = read_zoo_folder(path, env_id=env_id)
         return SB3Policy(run.model_file, env, run.env_id, run.env_kwargs, run.vecnormalize_file,
                          run.env_wrapper, run.algo, name=str(path))
     if not path.is_file():

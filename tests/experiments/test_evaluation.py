@@ -135,9 +135,10 @@ def test_policy_resolver_errors(run_yaml: Path, tmp_path: Path, monkeypatch, cap
     with monkeypatch.context() as patch, pytest.raises(ConfigError, match="Stable-Baselines3"):
         patch.setitem(sys.modules, loader.__name__, None)  # import fails
         load_policy(str(model_dir), cfg, env)
-    rc = main(["evaluate", "--policy", "nope", "--config", str(run_yaml), "--episodes", "1",
-               "--out", str(tmp_path / "o")])
-    assert rc == 2 and "not found" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # found while parsing (argparse exits)
+        main(["evaluate", "--policy", "nope", "--config", str(run_yaml), "--episodes", "1",
+              "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2 and "not found" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="unique"):
         compare(run_yaml, ["analytic", "analytic"], None, 1)
 

@@ -115,3 +115,18 @@ def test_what_cannot_be_exported_is_named_and_nothing_is_written(tmp_path):
     with pytest.raises(ConfigError, match="--overwrite"):
         export_policy(str(tmp_path / "m.zip"), out, env_id=RL)
     assert out.read_text() == "keep" and sorted(p.name for p in out.parent.iterdir()) == ["p.onnx"]
+
+
+def test_predef_export_command(tmp_path, capsys):
+    from agents.cli import main
+
+    out = tmp_path / "policy.onnx"
+    assert main(["export", "--policy", BEST, "--format", "onnx", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert out.is_file() and "inputs obs, u_base" in text and "1000 closed-loop" in text
+    bad = tmp_path / "none" / "paper.onnx"
+    assert main(["export", "--policy", "paper", "--out", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot be exported" in err[0] and not bad.parent.exists()
+    assert main(["export", "--policy", BEST, "--out", str(out)]) == 2  # exists
+    assert "--overwrite" in capsys.readouterr().err

@@ -131,3 +131,15 @@ def test_evaluate_by_name_is_the_file():
                        "configs/tasks/QuantizedElectromechRL-v0.yaml", episodes=1)
     assert by_name["return"]["mean"] == by_file["return"]["mean"]
     assert by_name["policy"] == "pid"
+
+
+def test_help_of_every_policy_option_lists_the_names():
+    from agents.cli import build_parser
+
+    parser = build_parser()
+    for command, flag in (("evaluate", "--policy"), ("compare", "--policies"),
+                          ("montecarlo", "--policy"), ("export", "--policy")):
+        action = parser.commands[command]._option_string_actions[flag]
+        for name in [*shipped_configs("controller"), "zero", "analytic", "best:<task>"]:
+            assert name in action.help, (command, name)
+        assert "--env" in parser.commands[command]._option_string_actions

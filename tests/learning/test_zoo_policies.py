@@ -192,3 +192,26 @@ def test_a_run_of_rl_zoo3_train_is_a_policy(tmp_path, monkeypatch):
     assert policy.vecnormalize is not None and policy.env_id == RL
     summary = evaluate(str(run), None, episodes=2)
     assert summary["n_episodes"] == 2 and np.isfinite(summary["normalized_score"]["mean"])
+
+
+def test_command_line_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
+    from agents.cli import main
+
+    empty = make_zoo_run(tmp_path / "logs", model=False)
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--policy", str(empty), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "has no model" in err[0] and not out.exists()
+    PPO("MlpPolicy", gym.make(RL), device="cpu").save(tmp_path / "rl.zip")
+    assert main(["evaluate", "--policy", str(tmp_path / "rl.zip"), "--env", REPRO,
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bounds" in err[0] and not out.exists()
+    with pytest.raises(SystemExit) as exc:  # argparse's own exit, while parsing
+        main(["evaluate", "--policy", str(tmp_path / "rl.zip"), "--env", "nope-v0",
+              "--out", str(out)])
+    assert exc.value.code == 2
+    assert "argument --env: must be a registered id" in capsys.readouterr().err
+    assert main(["evaluate", "--policy", str(tmp_path / "rl.zip"), "--env", RL,
+                 "--episodes", "1", "--out", str(out)]) == 0
+    assert (out / "summary.json").is_file()
