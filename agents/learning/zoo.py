@@ -137,9 +137,15 @@ def read_zoo_folder(folder: str | Path, model: str | Path | None = None,
             raise ConfigError(f"rl_zoo3 run folder {run_dir} uses {key}={config[key]!r}, which "
                               "this loader does not support (evaluate it with rl_zoo3.enjoy)")
     vn = params / "vecnormalize.pkl"
-    normalize = config.get("normalize", False)
+    # rl_zoo3.enjoy loads the statistics where config.yml sets normalize (without a
+    # config.yml: where the file is there)
+    normalize = config.get("normalize", False) if config else vn.is_file()
     if isinstance(normalize, str):
-        normalize = ast.literal_eval(normalize)
+        try:
+            normalize = ast.literal_eval(normalize)
+        except (ValueError, SyntaxError):
+            raise ConfigError(f"{params / 'config.yml'}: normalize must be a bool or a dict, got "
+                              f"{normalize!r}") from None
     if normalize and not vn.is_file():
         raise ConfigError(f"rl_zoo3 run folder {run_dir} sets normalize but has no {vn.name} "
                           f"in {params}")
@@ -147,7 +153,7 @@ def read_zoo_folder(folder: str | Path, model: str | Path | None = None,
     if args.get("env_kwargs") is not None:  # rl_zoo3.enjoy: the command line's replace them
         env_kwargs = dict(args["env_kwargs"])
     return ZooRun(run_dir=run_dir, env_id=env_id, algo=args.get("algo"), model_file=Path(model),
-                  vecnormalize_file=vn if vn.is_file() else None, env_kwargs=env_kwargs,
+                  vecnormalize_file=vn if normalize else None, env_kwargs=env_kwargs,
                   env_wrapper=config.get("env_wrapper"))
 
 
@@ -234,12 +240,17 @@ class SB3Policy:
 
         self.model_file = Path(model_file)
         self.env_id, self.env_kwargs = env_id, dict(env_kwargs or {})
-        name = name or str(model_file)
-        found = saved_mlp(self.model_file)
         from stable_baselines3.common.save_util import load_from_zip_file  # noqa: PLC0415
 
-        data = found[2] if found else load_from_zip_file(self.model_file, device="cpu",
-                                                          print_system_info=False)[0]
+        name = name or str(model_file)
+        try:
+            found = saved_mlp(self.model_file)
+            data = found[2] if found else load_from_zip_file(self.model_file, device="cpu",
+                                                              print_system_info=False)[0]
+            data["observation_space"], data["action_space"]  # noqa: B018  (both must be there)
+        except Exception as exc:  # noqa: BLE001  (a zip SB3 cannot read, whatever the cause)
+            raise ConfigError(f"policy {name!r} is not a Stable-Baselines3 model file "
+                              f"({type(exc).__name__}: {exc})") from None
         self.actor, self.squash = (found[0], found[1]) if found else (None, False)
         self.observation_space, self.action_space = data["observation_space"], data["action_space"]
         self.algo = algo or _algo_of(data)
@@ -255,6 +266,10 @@ class SB3Policy:
         if vecnormalize_file is not None:
             with Path(vecnormalize_file).open("rb") as fh:
                 self.vecnormalize = pickle.load(fh)  # a VecNormalize without its venv: stats only
+            shape = np.shape(getattr(getattr(self.vecnormalize, "obs_rms", None), "mean", None))
+            if shape != self.observation_space.shape:
+                raise ConfigError(f"{vecnormalize_file} holds statistics of shape {shape}, not "
+                                  f"the model's observation shape {self.observation_space.shape}")
 
     @property
     def model(self) -> Any:

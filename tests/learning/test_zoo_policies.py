@@ -215,3 +215,9 @@ def test_command_line_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys)
     assert main(["evaluate", "--policy", str(tmp_path / "rl.zip"), "--env", RL,
                  "--episodes", "1", "--out", str(out)]) == 0
     assert (out / "summary.json").is_file()
+
+
+def test_a_zip_that_is_no_model_is_named(tmp_path):
+    (tmp_path / "notes.zip").write_bytes(b"not a zip")
+    with pytest.raises(ConfigError, match="not a Stable-Baselines3 model file"):
+        load_policy(str(tmp_path / "notes.zip"), env_id=RL)
