@@ -328,7 +328,7 @@ class QuantizedElectromechEnv(gym.Env):
         reference's parameters and the disturbance phase. Sets ``plant``, ``_integrator``,
         the reference and ``_dist_phase``. The vector env's
         :class:`~predef_env.randomization.SubEnvRandomness` draws the same numbers in the
-        same order from each sub-environment's generator (tests/test_vector.py checks it).
+        same order from each sub-environment's generator (tests/predef_env/test_vector.py checks it).
         """
         if "x0" in options:
             x0 = self.check_x0(options["x0"], "options['x0']")

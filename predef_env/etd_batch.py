@@ -2,7 +2,7 @@
 
 :func:`etd_matrices_batch` gives, for k matrices A (k, m, m) and steps h (k,), what
 :func:`predef_env.dynamics.etd_matrices` gives for one (E = e^{hA}, E2 = e^{hA/2}, P, W1..W3,
-F; see :mod:`predef_env.dynamics`), agreeing with it to rounding (tests/test_vector.py).
+F; see :mod:`predef_env.dynamics`), agreeing with it to rounding (tests/predef_env/test_vector.py).
 Where every |hA|_1 <= ``TAYLOR_MAX_NORM`` (the paper plant: about 0.1 to 0.3) each matrix
 is one fixed combination of the powers (hA)^j, j <= J, so they come from J stacked 3 x 3
 products and one matrix product with the table of coefficients, at a sixth of the cost of

@@ -126,7 +126,7 @@ class SubEnvRandomness:
         array code over the rows. They are numpy's own: ``Generator.uniform(low, high)`` is
         low + (high - low) U with U = ``random()``, and ``dirichlet`` with all alpha = 1
         normalises standard exponentials by the reciprocal of their running sum, so the
-        numbers are the single env's bit for bit (tests/test_vector.py checks it).
+        numbers are the single env's bit for bit (tests/predef_env/test_vector.py checks it).
         """
         k = rows.size
         m = self._x0_range.size if draw_x0 and self._x0_range is not None else 0

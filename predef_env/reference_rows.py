@@ -5,7 +5,7 @@ Each row (sub-environment) has its own drawn parameters, held in arrays, and
 (order + 1, len(t)), for t in s (y_r in rad, y_r^(k) in rad/s^k). The numbers are those of
 the single env's :class:`~predef_env.reference.Reference` with the same parameters: the same
 operations in the same order, so they agree to rounding (numpy's vectorised sin, cos and tanh
-may differ from the scalar ones by an ulp; tests/test_vector.py checks 1e-12).
+may differ from the scalar ones by an ulp; tests/predef_env/test_vector.py checks 1e-12).
 
 - :class:`MultiSineRows`: ``sum_c A_c sin(w_c t + phi_c)`` per row
   (:class:`~predef_env.reference.RandomSmoothReference`'s draws);

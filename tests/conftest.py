@@ -1,8 +1,39 @@
-"""Shared test settings: ``ROOT`` is the project checkout (configs/, benchmarks/, tests/data/)."""
+"""Shared fixtures: ``tiny`` (the smallest train settings the smoke runs use) and
+``postgres_url`` (a real PostgreSQL server). The project checkout is
+``agents.paths.PROJECT_ROOT``; tests import nothing from other test modules."""
 
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+
+class TinyTrain:
+    """Tiny, fast train overrides for the smoke runs: 1 s episodes, 8x8 networks, short warm-ups.
+
+    ``tiny(algo, **extra)`` is ``{**tiny.common, **tiny.algo[algo], **extra}``; ``tiny.steps[algo]``
+    is the smallest budget that gets past each algorithm's warm-up.
+    """
+
+    common = {
+        "env_overrides": {"t_final": 1.0, "predefined_time": 0.5},
+        "eval_env_overrides": {"t_final": 1.0},
+        "eval.freq": 100,
+        "eval.n_episodes": 1,
+        "checkpoint_freq": 200,
+        "residual.warmup_steps": 50,
+    }
+    algo = {
+        "ppo": {"n_envs": 4, "hyperparams.n_steps": 64, "hyperparams.batch_size": 32,
+                "hyperparams.n_epochs": 2, "hyperparams.policy_kwargs.net_arch": [8, 8]},
+        "sac": {"hyperparams.learning_starts": 50, "hyperparams.batch_size": 32,
+                "hyperparams.buffer_size": 1000, "hyperparams.policy_kwargs.net_arch": [8, 8],
+                "residual.hyperparams.learning_starts": 20},
+        "td3": {"hyperparams.learning_starts": 50, "hyperparams.batch_size": 32,
+                "hyperparams.buffer_size": 1000, "hyperparams.policy_kwargs.net_arch": [8, 8],
+                "residual.hyperparams.learning_starts": 20},
+    }
+    steps = {"ppo": 256, "sac": 200, "td3": 200}
+
+    def __call__(self, algo: str, **extra) -> dict:
+        return {**self.common, **self.algo[algo], **extra}
 
 
 # --- a real PostgreSQL 15 server for the tune/sweep storage tests ---------------------------------
@@ -16,6 +47,12 @@ import tempfile  # noqa: E402
 import pytest  # noqa: E402
 
 PG_BIN = Path("/usr/lib/postgresql/15/bin")
+
+
+@pytest.fixture(scope="session")
+def tiny() -> TinyTrain:
+    """The tiny train settings (:class:`TinyTrain`)."""
+    return TinyTrain()
 
 
 def _free_port() -> int:

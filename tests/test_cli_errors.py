@@ -21,9 +21,9 @@ import pytest
 
 from agents.cli import main
 from agents.outputs import dumps_json, read_json, run_directory
+from agents.paths import PROJECT_ROOT as ROOT
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, load_yaml
-from tests.conftest import ROOT
 
 
 @pytest.fixture

@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from agents.paths import PROJECT_ROOT as ROOT
 
 
 def _committed_json() -> list[str]:

@@ -17,9 +17,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from agents.paths import PROJECT_ROOT as ROOT
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError
-from tests.conftest import ROOT
 
 SETTINGS = settings(max_examples=25, deadline=2000,
                     suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -132,7 +132,7 @@ def test_random_flag_values(tmp_path_factory, command, data) -> None:
             assert exc.code == 2
             lines = err.getvalue().strip().splitlines()
             assert len(lines) == 1 and lines[0].startswith(f"predef {command}: error: ")
-            assert flag in lines[0] or "argument" in lines[0], lines[0]
+            assert f"argument {flag}" in lines[0], lines[0]  # argparse names the flag
             return
     assert getattr(args, flag.lstrip("-").replace("-", "_")) is not None
     assert not out.exists()

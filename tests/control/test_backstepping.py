@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 
 from agents import BacksteppingConfig, Policy, PredefinedTimeBackstepping
 from agents.control.rbf import phi_sq_sum
+from agents.paths import PROJECT_ROOT as ROOT
 from predef_env.config import ConfigError
-from tests.conftest import ROOT
 
 PAPER_YAML = ROOT / "configs" / "controller" / "paper.yaml"
 CENTRES = [-2.0, -1.2, -0.4, 0.4, 1.2, 2.0]  # 6 centres evenly on [-2, 2]

@@ -20,10 +20,10 @@ from agents.control import (
     build_controller,
 )
 from agents.experiments.rollout import run_episode
+from agents.paths import PROJECT_ROOT as ROOT
 from agents.run_config import load_run_config, make_controller, make_env
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, load_yaml
-from tests.conftest import ROOT
 
 CONTROLLERS = ROOT / "configs" / "controller"
 CENTRES = [-2.0, -1.2, -0.4, 0.4, 1.2, 2.0]

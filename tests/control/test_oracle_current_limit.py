@@ -10,9 +10,9 @@ from agents.control import build_controller
 from agents.control.task_adapter import TaskAdapter
 from agents.experiments.evaluate import episode_seeds
 from agents.experiments.rollout import run_episode
+from agents.paths import PROJECT_ROOT as ROOT
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, load_yaml
-from tests.conftest import ROOT
 
 ORACLE = load_yaml(ROOT / "configs" / "controller" / "oracle.yaml")
 

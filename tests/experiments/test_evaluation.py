@@ -21,10 +21,10 @@ from agents.experiments.montecarlo import load_x0_file, montecarlo, montecarlo_s
 from agents.experiments.rollout import run_episode
 from agents.learning import loader
 from agents.outputs import read_json
+from agents.paths import PROJECT_ROOT as ROOT
 from agents.policy import load_policy, policy_label
 from agents.run_config import load_run_config, make_controller, make_env
 from predef_env.config import ConfigError
-from tests.conftest import ROOT
 
 PAPER_CTRL = ROOT / "configs" / "controller" / "paper.yaml"
 STATS = {"mean", "std", "median", "worst", "cvar10"}

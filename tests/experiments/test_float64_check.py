@@ -7,7 +7,7 @@ import importlib.util
 
 import pytest
 
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 
 def _check_module():

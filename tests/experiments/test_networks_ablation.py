@@ -7,8 +7,8 @@ import importlib.util
 import numpy as np
 import pytest
 
+from agents.paths import PROJECT_ROOT as ROOT
 from agents.run_config import load_run_config, make_env
-from tests.conftest import ROOT
 
 
 @pytest.fixture(scope="module")

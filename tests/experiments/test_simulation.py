@@ -17,7 +17,7 @@ import yaml
 from agents.cli import main
 from agents.experiments import simulation
 from agents.experiments.plots import FIGURES
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 RUN_CONFIGS = ["paper.yaml", "dawson1994.yaml", "tuned.yaml"]
 GOLDEN = ROOT / "tests" / "data" / "golden_paper.npz"

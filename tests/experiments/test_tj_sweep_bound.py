@@ -13,8 +13,8 @@ from agents.cli import main
 from agents.control.backstepping import BacksteppingConfig
 from agents.experiments.bound import delta_terms, reaching_time_bound, theorem1_bound
 from agents.experiments.tj_sweep import check_tj_values, sweep_tj
+from agents.paths import PROJECT_ROOT as ROOT
 from predef_env.config import ConfigError
-from tests.conftest import ROOT
 
 PAPER = ROOT / "configs" / "paper.yaml"
 TUNED = ROOT / "configs" / "tuned.yaml"

@@ -17,7 +17,7 @@ from agents.learning.config import load_train_config
 from agents.learning.envs import base_controller, build_env
 from agents.learning.loader import LearnedPolicy
 from agents.learning.residual import u_per_action
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 TASK_RUN = str(ROOT / "configs" / "tasks" / "QuantizedElectromechRL-v0.yaml")
 SCALE = 500.0  # rad/s^3: small enough that u_base +- SCALE stays inside the supply

@@ -15,8 +15,14 @@ BEST = PROJECT_ROOT / "results" / "rl" / "best"
 TASK_DIRS = sorted(p for p in BEST.iterdir() if p.is_dir()) if BEST.exists() else []
 
 
-def test_every_rl_task_with_a_learned_run_has_a_best_model():
-    assert {p.name for p in TASK_DIRS} <= {t.split("/")[-1] for t in rep.RL_TASKS}
+def test_every_rl_task_has_a_best_model():
+    """One folder per RL task, no other, each a model directory (weights, normalisation,
+    the run's config) with its stored evaluation."""
+    assert [p.name for p in TASK_DIRS] == sorted(t.split("/")[-1] for t in rep.RL_TASKS)
+    for best in TASK_DIRS:
+        for name in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml",
+                     "evaluation/episodes.csv"):
+            assert (best / name).is_file(), best / name
 
 
 @pytest.mark.parametrize("best", TASK_DIRS, ids=[p.name for p in TASK_DIRS])

@@ -1,4 +1,4 @@
-"""A run ends when its evaluation curve has been flat for a share of its budget (issue 12)."""
+"""A run ends when its evaluation curve has been flat for a share of its budget."""
 
 from __future__ import annotations
 
@@ -6,16 +6,15 @@ import pytest
 
 from agents.learning.config import load_train_config
 from predef_env.config import ConfigError
-from tests.learning.test_training import TINY, TINY_ALGO
 
 
-def test_flat_evaluation_curve_ends_the_run_early(tmp_path):
+def test_flat_evaluation_curve_ends_the_run_early(tmp_path, tiny):
     from agents.learning.training import train
 
     # A zero-initialised residual actor frozen for the whole run (warm-up > budget) plays the
     # analytic controller at every evaluation: the curve is exactly flat after the first one.
-    overrides = {**TINY, **TINY_ALGO["sac"], "residual.warmup_steps": 10_000,
-                 "eval.plateau_fraction": 0.1}
+    overrides = tiny("sac", **{"residual.warmup_steps": 10_000,
+                 "eval.plateau_fraction": 0.1})
     summary = train("sac", residual=True, timesteps=3000, seed=0, out=tmp_path / "run",
                     progress_bar=False, overrides=overrides)
     assert summary["stopped_by"] == "plateau"
@@ -29,12 +28,12 @@ def test_plateau_fraction_outside_0_1_is_refused(bad):
         load_train_config("ppo", None, {"eval.plateau_fraction": bad})
 
 
-def test_plateau_min_steps_holds_the_stop_back(tmp_path):
+def test_plateau_min_steps_holds_the_stop_back(tmp_path, tiny):
     from agents.learning.training import train
 
     # the same exactly flat curve as above: without min_steps it stops by 500 steps
-    overrides = {**TINY, **TINY_ALGO["sac"], "residual.warmup_steps": 10_000,
-                 "eval.plateau_fraction": 0.1, "eval.plateau_min_steps": 1500}
+    overrides = tiny("sac", **{"residual.warmup_steps": 10_000,
+                 "eval.plateau_fraction": 0.1, "eval.plateau_min_steps": 1500})
     summary = train("sac", residual=True, timesteps=3000, seed=0, out=tmp_path / "run",
                     progress_bar=False, overrides=overrides)
     assert summary["stopped_by"] == "plateau"

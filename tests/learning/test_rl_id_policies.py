@@ -8,18 +8,17 @@ import numpy as np
 from agents.learning.loader import load_policy_dir
 from agents.policy import load_policy
 from agents.run_config import RunConfig, make_env
-from tests.learning.test_training import TINY_ALGO
 
 TASK = "predef_env/QuantizedElectromechRL-v0"
 
 
-def test_learned_policy_reads_raw_observations_on_an_rl_id(tmp_path):
+def test_learned_policy_reads_raw_observations_on_an_rl_id(tmp_path, tiny):
     from agents.learning.training import train
 
     out = tmp_path / "ppo"
     train("ppo", timesteps=256, seed=0, out=out, progress_bar=False,
           run_config="configs/tasks/QuantizedElectromechRL-v0.yaml",
-          overrides={**TINY_ALGO["ppo"], "eval.freq": 10_000, "eval.n_episodes": 1,
+          overrides={**tiny.algo["ppo"], "eval.freq": 10_000, "eval.n_episodes": 1,
                      "env_overrides": {"t_final": 1.0}, "checkpoint_freq": 10_000})
     run = RunConfig(env_id=TASK)
     scaled, raw = make_env(run), make_env(run, normalize_obs=False)

@@ -16,7 +16,7 @@ import yaml
 
 from agents.cli import main
 from agents.learning.sweep import load_grid, sweep, sweep_status
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 PREDEF = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))"]
 TINY_SET = {"eval_env_overrides": {"t_final": 1.0}, "eval.n_episodes": 1, "n_envs": 2,

@@ -12,32 +12,10 @@ import pytest
 from agents import ResidualActionWrapper
 from agents.experiments.rollout import run_episode
 from agents.learning.residual import make_rescaled_env, rescale_action
+from agents.paths import PROJECT_ROOT as ROOT
 from agents.run_config import load_run_config, make_controller, make_env
-from tests.conftest import ROOT
 
 RUN = ROOT / "configs" / "dawson1994.yaml"
-
-# Tiny, fast settings for the smoke runs: 1 s episodes, 8x8 networks, short warm-ups.
-TINY = {
-    "env_overrides": {"t_final": 1.0, "predefined_time": 0.5},
-    "eval_env_overrides": {"t_final": 1.0},
-    "eval.freq": 100,
-    "eval.n_episodes": 1,
-    "checkpoint_freq": 200,
-    "residual.warmup_steps": 50,
-}
-TINY_ALGO = {
-    "ppo": {"n_envs": 4, "hyperparams.n_steps": 64, "hyperparams.batch_size": 32,
-            "hyperparams.n_epochs": 2, "hyperparams.policy_kwargs.net_arch": [8, 8]},
-    "sac": {"hyperparams.learning_starts": 50, "hyperparams.batch_size": 32,
-            "hyperparams.buffer_size": 1000, "hyperparams.policy_kwargs.net_arch": [8, 8],
-            "residual.hyperparams.learning_starts": 20},
-    "td3": {"hyperparams.learning_starts": 50, "hyperparams.batch_size": 32,
-            "hyperparams.buffer_size": 1000, "hyperparams.policy_kwargs.net_arch": [8, 8],
-            "residual.hyperparams.learning_starts": 20},
-}
-STEPS = {"ppo": 256, "sac": 200, "td3": 200}
-
 
 def _env_and_controller(**env_overrides):
     cfg = load_run_config(RUN)
@@ -163,22 +141,18 @@ def test_residual_agent_initial_action_is_exactly_zero(algo):
 
 
 # --- smoke: train, save, load back through load_policy_dir ------------------------------------
-def _tiny(algo: str, **extra) -> dict:
-    return {**TINY, **TINY_ALGO[algo], **extra}
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("residual", [False, True], ids=["scratch", "residual"])
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
+def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path, tiny):
     from agents.learning.loader import load_policy_dir
     from agents.learning.training import train
     from agents.policy import Policy
 
     out = tmp_path / f"{algo}_{'res' if residual else 'scratch'}"
-    summary = train(algo, residual=residual, timesteps=STEPS[algo], seed=0, out=out,
-                    overrides=_tiny(algo), progress_bar=False)
-    assert summary["timesteps"] >= STEPS[algo]
+    summary = train(algo, residual=residual, timesteps=tiny.steps[algo], seed=0, out=out,
+                    overrides=tiny(algo), progress_bar=False)
+    assert summary["timesteps"] >= tiny.steps[algo]
     for name in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml", "train_summary.json",
                  "evaluations.npz", "best_model.zip", "vecnormalize_best.pkl"):
         assert (out / name).is_file(), name
@@ -206,7 +180,7 @@ def test_train_smoke_and_load_policy_dir(algo, residual, tmp_path):
 
 
 @pytest.mark.slow
-def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path):
+def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path, tiny):
     """Actor held for the whole run (warm-up > timesteps): the saved agent, normalisation and
     all, still acts exactly as the analytic controller over a full 40 s episode."""
     from agents.learning.loader import load_policy_dir
@@ -214,7 +188,7 @@ def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path
 
     out = tmp_path / "sac_frozen"
     train("sac", residual=True, timesteps=150, seed=1, out=out, progress_bar=False,
-          overrides=_tiny("sac", **{"residual.warmup_steps": 10_000}))
+          overrides=tiny("sac", **{"residual.warmup_steps": 10_000}))
     cfg, env, ctl = _env_and_controller()
     ref = run_episode(env, ctl, seed=7, x0=cfg.x0)
     _, env2, _ = _env_and_controller()
@@ -224,14 +198,14 @@ def test_frozen_residual_agent_is_the_analytic_controller_after_loading(tmp_path
     np.testing.assert_array_equal(got.eta_hat, ref.eta_hat)
 
 
-def test_checkpoints_are_pruned_to_the_newest_checkpoint_keep(tmp_path):
+def test_checkpoints_are_pruned_to_the_newest_checkpoint_keep(tmp_path, tiny):
     from agents.learning.checkpoints import latest_checkpoint
     from agents.learning.training import train
 
     for keep, expect in ((2, 2), (0, 4)):
         out = tmp_path / f"keep{keep}"
         train("sac", residual=False, timesteps=200, seed=0, out=out, progress_bar=False,
-              overrides=_tiny("sac", checkpoint_freq=50, checkpoint_keep=keep))
+              overrides=tiny("sac", checkpoint_freq=50, checkpoint_keep=keep))
         zips = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))
         buffers = sorted((out / "checkpoints").glob("rl_model_replay_buffer_*_steps.pkl"))
         assert len(zips) == len(buffers) == expect  # 4 envs: saves at 48, 96, 144, 192 steps
@@ -248,7 +222,7 @@ def test_bad_checkpoint_keep_is_named():
         load_train_config("ppo", overrides={"checkpoint_keep": 1.5})
 
 
-def test_init_from_fine_tunes_a_finished_run(tmp_path):
+def test_init_from_fine_tunes_a_finished_run(tmp_path, tiny):
     """init_from starts from a run's weights and observation statistics: with a 1e-30 learning
     rate the fine-tuned networks equal the run's, and its VecNormalize counts carry on."""
     import pickle
@@ -260,9 +234,9 @@ def test_init_from_fine_tunes_a_finished_run(tmp_path):
     from predef_env.config import ConfigError
 
     first = tmp_path / "first"
-    train("ppo", timesteps=256, seed=0, out=first, progress_bar=False, overrides=_tiny("ppo"))
+    train("ppo", timesteps=256, seed=0, out=first, progress_bar=False, overrides=tiny("ppo"))
     second = tmp_path / "second"
-    train("ppo", timesteps=256, seed=1, out=second, progress_bar=False, overrides=_tiny(
+    train("ppo", timesteps=256, seed=1, out=second, progress_bar=False, overrides=tiny(
         "ppo", **{"init_from.run": str(first), "init_from.which": "final",
                   "hyperparams.learning_rate": 1e-30}))
     a = PPO.load(first / "model.zip").policy.state_dict()
@@ -270,7 +244,7 @@ def test_init_from_fine_tunes_a_finished_run(tmp_path):
     assert a.keys() == b.keys() and all(torch.allclose(a[k], b[k], rtol=0, atol=1e-20) for k in a)
     fresh = tmp_path / "fresh"
     train("ppo", timesteps=256, seed=1, out=fresh, progress_bar=False,
-          overrides=_tiny("ppo", **{"hyperparams.learning_rate": 1e-30}))
+          overrides=tiny("ppo", **{"hyperparams.learning_rate": 1e-30}))
     c = PPO.load(fresh / "model.zip").policy.state_dict()
     # seed 1 from scratch gives other weights
     assert not all(torch.allclose(a[k], c[k], rtol=0, atol=1e-20) for k in a)
@@ -284,10 +258,10 @@ def test_init_from_fine_tunes_a_finished_run(tmp_path):
     bad = {"init_from.run": str(first)}
     with pytest.raises(ConfigError, match="from-scratch run; this one is ppo residual"):
         train("ppo", residual=True, timesteps=64, out=tmp_path / "r", progress_bar=False,
-              overrides=_tiny("ppo", **bad, **{"init_from.which": "final"}))
+              overrides=tiny("ppo", **bad, **{"init_from.which": "final"}))
     with pytest.raises(ConfigError, match="init_from.which must be 'best' or 'final'"):
         train("ppo", timesteps=64, out=tmp_path / "w", progress_bar=False,
-              overrides=_tiny("ppo", **bad, **{"init_from.which": "last"}))
+              overrides=tiny("ppo", **bad, **{"init_from.which": "last"}))
     with pytest.raises(ConfigError, match="has no model.zip"):
         train("ppo", timesteps=64, out=tmp_path / "m", progress_bar=False,
-              overrides=_tiny("ppo", **{"init_from.run": str(tmp_path), "init_from.which": "final"}))
+              overrides=tiny("ppo", **{"init_from.run": str(tmp_path), "init_from.which": "final"}))

@@ -13,7 +13,7 @@ from agents.cli import main
 from agents.learning._storage import open_storage, open_study
 from agents.learning.config import load_train_config
 from agents.learning.tune import tune
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 PREDEF = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))"]
 

@@ -25,8 +25,7 @@ import pytest
 
 from agents.learning.config import load_train_config
 from agents.learning.envs import build_env
-from tests.conftest import ROOT
-from tests.learning.test_training import STEPS, _tiny
+from agents.paths import PROJECT_ROOT as ROOT
 
 SHORT = {"env_overrides": {"t_final": 1.0, "predefined_time": 0.5}}
 
@@ -67,7 +66,7 @@ def test_vector_stack_matches_single_env_stack_row_by_row(residual):
 
 
 # --- the EvalCallback's evaluation = SB3's evaluate_policy ------------------------------------
-def _eval_setup(algo: str, residual: bool):
+def _eval_setup(algo: str, residual: bool, tiny):
     """An untrained model with perturbed weights (actions far from 0) and its evaluation VecEnv
     (3 rows, held-out seeds, VecNormalize with non-trivial statistics)."""
     import torch
@@ -77,7 +76,7 @@ def _eval_setup(algo: str, residual: bool):
     from agents.learning.model import make_model
     from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
 
-    cfg = load_train_config(algo, overrides={**SHORT, **_tiny(algo)})
+    cfg = load_train_config(algo, overrides={**SHORT, **tiny(algo)})
     venv = VecNormalize(build_vec_env(cfg, residual, 2), gamma=0.99)
     model = make_model(cfg, residual, venv, 0, None, 0)
     with torch.no_grad():
@@ -95,12 +94,12 @@ def _eval_setup(algo: str, residual: bool):
 
 @pytest.mark.parametrize(("algo", "residual"), [("ppo", False), ("ppo", True), ("sac", False),
                                                 ("td3", False)])
-def test_fast_eval_callback_equals_evaluate_policy(algo, residual):
+def test_fast_eval_callback_equals_evaluate_policy(algo, residual, tiny):
     from stable_baselines3.common.evaluation import evaluate_policy
 
     from agents.learning.loader import _torch_actor, deterministic_actor
 
-    model, ev, callback = _eval_setup(algo, residual)
+    model, ev, callback = _eval_setup(algo, residual, tiny)
     actor = callback._actor()
     assert actor is not None
     fast_r, fast_l = callback.evaluate(actor)
@@ -177,12 +176,12 @@ def test_step_maps_step_as_the_stack(include_base):
 
 @pytest.mark.parametrize(("algo", "residual"), [("ppo", False), ("ppo", True), ("sac", False),
                                                 ("td3", True)])
-def test_saved_actor_is_the_models_actor(algo, residual, tmp_path):
+def test_saved_actor_is_the_models_actor(algo, residual, tmp_path, tiny):
     """The actor rebuilt from model.zip's weights (load_policy_dir: no model, no optimiser)
     gives the model's deterministic actions exactly."""
     from agents.learning.loader import deterministic_actor, saved_actor
 
-    model, ev, _ = _eval_setup(algo, residual)
+    model, ev, _ = _eval_setup(algo, residual, tiny)
     model.save(tmp_path / "model.zip")
     obs = np.random.default_rng(1).normal(size=(7, ev.observation_space.shape[0])).astype(np.float32)
     actor = saved_actor(tmp_path / "model.zip")
@@ -192,16 +191,16 @@ def test_saved_actor_is_the_models_actor(algo, residual, tmp_path):
 
 # --- trained agents: batched evaluation = per-episode evaluation ------------------------------
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
+def trained(tmp_path_factory, tiny):
     """A residual PPO agent and a from-scratch SAC agent, tiny budgets (vector training path)."""
     from agents.learning.training import train
 
     out = {}
     for algo, residual in (("ppo", True), ("sac", False)):
         d = tmp_path_factory.mktemp(f"{algo}_{residual}")
-        summary = train(algo, residual=residual, timesteps=STEPS[algo], seed=0, out=d,
-                        overrides=_tiny(algo), progress_bar=False)
-        assert summary["n_envs"] == load_train_config(algo, overrides=_tiny(algo))["n_envs"]
+        summary = train(algo, residual=residual, timesteps=tiny.steps[algo], seed=0, out=d,
+                        overrides=tiny(algo), progress_bar=False)
+        assert summary["n_envs"] == load_train_config(algo, overrides=tiny(algo))["n_envs"]
         out[algo] = d
     return out
 
@@ -302,14 +301,14 @@ def test_ctrl_c_saves_the_last_checkpoint_and_says_where(tmp_path):
 # --- optional backend -------------------------------------------------------------------------
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_sbx_backend_trains_and_loads(algo, tmp_path):
+def test_sbx_backend_trains_and_loads(algo, tmp_path, tiny):
     pytest.importorskip("sbx", reason="sbx-rl is the optional extra 'sbx' (pip install predef-env[sbx])")
     from agents.learning.loader import load_policy_dir
     from agents.learning.training import train
 
-    summary = train(algo, residual=False, timesteps=STEPS[algo], seed=0, out=tmp_path,
-                    overrides=_tiny(algo), progress_bar=False, backend="sbx")
-    assert summary["backend"] == "sbx" and summary["timesteps"] >= STEPS[algo]
+    summary = train(algo, residual=False, timesteps=tiny.steps[algo], seed=0, out=tmp_path,
+                    overrides=tiny(algo), progress_bar=False, backend="sbx")
+    assert summary["backend"] == "sbx" and summary["timesteps"] >= tiny.steps[algo]
     policy = load_policy_dir(tmp_path)
     obs = np.zeros((2, policy.obs_dim), dtype=np.float32)
     action, _ = policy.predict(obs)

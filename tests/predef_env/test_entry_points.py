@@ -20,7 +20,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 import predef_env  # noqa: F401  (registers the ids)
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 IDS = sorted(i for i in gym.registry if i.startswith("predef_env/"))
 ZOO_ALGOS = ("ppo", "sac")
