@@ -101,7 +101,7 @@ def evaluation_times() -> tuple[float, float]:
 
     cfg = load_train_config("ppo", overrides={"n_envs": 4, "hyperparams.batch_size": 256})
     model = make_model(cfg, False, VecNormalize(build_vec_env(cfg, False, 4)), 0, None, 0)
-    n = int(cfg["eval"]["n_episodes"])
+    n = cfg.eval.episodes
     ev = VecNormalize(VecFixedSeeds(build_vec_env(cfg, False, n, evaluation=True),
                                     [100_000 + i for i in range(n)]), training=False, norm_reward=False)
     callback = BatchedEvalCallback(ev, n_eval_episodes=n, warn=False)

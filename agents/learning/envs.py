@@ -4,22 +4,24 @@
 rad/s^3): :class:`~agents.learning.residual.ResidualActionWrapper` (residual agents, a in
 [-1, 1]: u = u_base + scale a) or the rescaled action space (from scratch: u = u_limit a),
 then :class:`SelectObservation` dropping the entries named in ``obs_exclude`` (default the
-t / T_j entry). :class:`FixedSeedCycle` gives the EvalCallback the same held-out episodes at
-every evaluation.
+t / T_j entry). :func:`template_env` is its raw environment alone (what a stack's spaces,
+features and base controller are built from). :class:`FixedSeedCycle` gives a single
+evaluation env the same held-out episodes at every evaluation.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from agents.learning.config import train_run_config
+from agents.learning.config import TrainConfig, eval_env_settings
 from agents.learning.residual import ResidualActionWrapper, make_rescaled_env
 from agents.run_config import make_controller, make_env
+from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError
 
 __all__ = [
@@ -28,6 +30,7 @@ __all__ = [
     "base_controller",
     "feature_names",
     "eval_env_settings",
+    "template_env",
     "build_env",
 ]
 
@@ -65,20 +68,17 @@ class FixedSeedCycle(gym.Wrapper):
         return self.env.reset(seed=seed, options=options)
 
 
-def base_controller(cfg: Mapping[str, Any], env: Any):
-    """The analytic controller of the run config (or ``cfg['controller']``), matched to env."""
-
-    run = train_run_config(cfg)
-    spec = cfg.get("controller")
-    return make_controller(run, env.unwrapped, spec)
+def base_controller(cfg: TrainConfig, env: Any):
+    """The analytic controller of the run config (or ``cfg.controller``), matched to env."""
+    return make_controller(cfg.run, env.unwrapped, cfg.controller)
 
 
-def feature_names(cfg: Mapping[str, Any], base_env: Any, residual: bool) -> tuple[list[str], list[int]]:
+def feature_names(cfg: TrainConfig, base_env: Any, residual: bool) -> tuple[list[str], list[int]]:
     """Names of the agent's observation entries and their indices in the wrapped observation."""
     names = sorted(base_env.obs_index, key=base_env.obs_index.get)
-    if residual and cfg["residual"].get("include_base_action_in_obs", False):
+    if residual and cfg.residual.include_base_action_in_obs:
         names = names + ["u_base"]
-    exclude = list(cfg.get("obs_exclude") or [])
+    exclude = list(cfg.obs_exclude)
     unknown = sorted(set(exclude) - set(names))
     if unknown:
         raise ConfigError(f"obs_exclude names {unknown} not in the observation {names}")
@@ -86,28 +86,24 @@ def feature_names(cfg: Mapping[str, Any], base_env: Any, residual: bool) -> tupl
     return [names[i] for i in keep], keep
 
 
-def eval_env_settings(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """Env settings of evaluation: ``env_overrides`` without ``t_final`` (the run config's full
-    horizon), then ``eval_env_overrides``."""
-    out = {k: v for k, v in (cfg.get("env_overrides") or {}).items() if k != "t_final"}
-    return {**out, **(cfg.get("eval_env_overrides") or {})}
+def template_env(cfg: TrainConfig, evaluation: bool = False) -> QuantizedElectromechEnv:
+    """One raw environment of the training (or evaluation) settings, raw observations
+    (VecNormalize normalises; the base controller reads raw x and y_r): the spaces, features
+    and controller matching of a stack, and what ``resolved_config.yaml`` records."""
+    return make_env(cfg.run, **{**cfg.env_settings(evaluation), "normalize_obs": False})
 
 
-def build_env(cfg: Mapping[str, Any], residual: bool, evaluation: bool = False) -> gym.Env:
+def build_env(cfg: TrainConfig, residual: bool, evaluation: bool = False) -> gym.Env:
     """One wrapped training (or EvalCallback) environment for ``cfg`` (see module docstring)."""
-
-    run = train_run_config(cfg)
-    overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
-    overrides["normalize_obs"] = False  # VecNormalize normalises; the base reads raw obs
-    base = make_env(run, **overrides)
+    base = template_env(cfg, evaluation)
     if residual:
-        r = cfg["residual"]
+        r = cfg.residual
         env: gym.Env = ResidualActionWrapper(
-            base, base_controller(cfg, base), scale=float(r.get("scale", 1e3)),
-            include_base_action_in_obs=bool(r.get("include_base_action_in_obs", False)),
-            base_obs_scale=r.get("base_obs_scale"), clip_base=bool(r.get("clip_base", False)))
+            base, base_controller(cfg, base), scale=r.scale,
+            include_base_action_in_obs=r.include_base_action_in_obs,
+            base_obs_scale=r.base_obs_scale, clip_base=r.clip_base)
     else:
-        env = make_rescaled_env(base, cfg["scratch"].get("u_limit"))
+        env = make_rescaled_env(base, cfg.scratch.u_limit)
     _, keep = feature_names(cfg, base, residual)
     if len(keep) != env.observation_space.shape[0]:
         env = SelectObservation(env, keep)

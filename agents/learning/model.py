@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.learning.config import ALGOS, deep_update
+from agents.learning.config import ALGOS, TrainConfig, deep_update
 from predef_env.config import ConfigError
 
 __all__ = [
@@ -71,12 +71,13 @@ def _policy_kwargs(pk: Mapping[str, Any] | None, backend: str = "sb3") -> dict[s
     return pk
 
 
-def hyperparams(cfg: Mapping[str, Any], residual: bool) -> dict[str, Any]:
-    hp = dict(cfg.get("hyperparams") or {})
-    extra = cfg["residual" if residual else "scratch"].get("hyperparams") or {}
-    hp = deep_update(hp, extra)
-    if residual and cfg["algo"] == "ppo" and cfg["residual"].get("log_std_init") is not None:
-        hp.setdefault("policy_kwargs", {})["log_std_init"] = float(cfg["residual"]["log_std_init"])
+def hyperparams(cfg: TrainConfig, residual: bool) -> dict[str, Any]:
+    """The algorithm's keyword arguments for the residual (or from-scratch) agent: the
+    config's ``hyperparams`` with the agent section's on top (a copy; PPO residual agents get
+    ``policy_kwargs.log_std_init`` from ``residual.log_std_init``)."""
+    hp = deep_update(dict(cfg.hyperparams), cfg.agent(residual).hyperparams)
+    if residual and cfg.algo == "ppo" and cfg.residual.log_std_init is not None:
+        hp.setdefault("policy_kwargs", {})["log_std_init"] = cfg.residual.log_std_init
     return hp
 
 
@@ -88,8 +89,8 @@ _POSITIVE_INTS = ("n_steps", "batch_size", "n_epochs", "buffer_size")
 _UNIT_INTERVAL = ("gamma", "tau", "gae_lambda")
 
 
-def check_hyperparams(cfg: Mapping[str, Any], residual: bool, backend: str = "sb3") -> None:
-    """Check the hyperparameters of a (loaded) train config before anything is built.
+def check_hyperparams(cfg: TrainConfig, residual: bool, backend: str = "sb3") -> None:
+    """Check the hyperparameters of a train config before anything is built.
 
     Every key must be an argument of the algorithm's class (or ``noise_type``/``noise_std``);
     numbers are checked where their range is known (``learning_rate`` > 0, ``gamma``, ``tau``,
@@ -101,11 +102,11 @@ def check_hyperparams(cfg: Mapping[str, Any], residual: bool, backend: str = "sb
     from predef_env.config import check_int, check_positive
 
     hp = hyperparams(cfg, residual)
-    cls = algo_class(cfg["algo"], backend)
+    cls = algo_class(cfg.algo, backend)
     allowed = (set(inspect.signature(cls.__init__).parameters) - _SET_BY_TRAIN) | _MAKE_MODEL_KEYS
     unknown = sorted(set(hp) - allowed)
     if unknown:
-        raise ConfigError(f"unknown hyperparameter(s) {unknown} for {ALGOS[cfg['algo']]} "
+        raise ConfigError(f"unknown hyperparameter(s) {unknown} for {ALGOS[cfg.algo]} "
                           f"(its arguments: {sorted(allowed - {'policy'})})")
     where = "hyperparams."
     lr = hp.get("learning_rate")
@@ -121,13 +122,13 @@ def check_hyperparams(cfg: Mapping[str, Any], residual: bool, backend: str = "sb
         check_int(where + "learning_starts", hp["learning_starts"], 0)
 
 
-def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
+def make_model(cfg: TrainConfig, residual: bool, venv: Any, seed: int = 0,
                tb_dir: str | None = None, verbose: int = 0, backend: str = "sb3"):
-    """The SB3 (or sbx) model of a (loaded) train config on ``venv``; residual agents
+    """The SB3 (or sbx) model of a train config on ``venv``; residual agents
     zero-initialised (sb3 only: the zero final layer is set on the torch modules)."""
     from stable_baselines3.common.noise import NormalActionNoise
 
-    algo = cfg["algo"]
+    algo = cfg.algo
     hp = hyperparams(cfg, residual)
     policy = hp.pop("policy", "MlpPolicy")
     if residual and backend != "sb3":
@@ -136,8 +137,8 @@ def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
     hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"), backend)
     noise_type = hp.pop("noise_type", None)
     noise_std = hp.pop("noise_std", None)
-    if residual and cfg["residual"].get("noise_std") is not None and algo == "td3":
-        noise_type, noise_std = "normal", float(cfg["residual"]["noise_std"])
+    if residual and cfg.residual.noise_std is not None and algo == "td3":
+        noise_type, noise_std = "normal", cfg.residual.noise_std
     if noise_type is not None:
         if noise_type != "normal":
             raise ConfigError(f"noise_type must be 'normal', got {noise_type!r}")
@@ -146,8 +147,8 @@ def make_model(cfg: Mapping[str, Any], residual: bool, venv: Any, seed: int = 0,
     cls = algo_class(algo, backend)
     device = {"device": "cpu"} if backend == "sb3" else {}
     model = cls(policy, venv, seed=seed, tensorboard_log=tb_dir, verbose=verbose, **device, **hp)
-    if residual and cfg["residual"].get("zero_init", True):
-        zero_init_final_layer(model, cfg["residual"].get("log_std_init"))
+    if residual and cfg.residual.zero_init:
+        zero_init_final_layer(model, cfg.residual.log_std_init)
     return model
 
 

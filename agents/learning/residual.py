@@ -39,8 +39,12 @@ from gymnasium import spaces
 from gymnasium.wrappers import RescaleAction
 from gymnasium.wrappers.utils import rescale_box
 
-__all__ = ["ResidualActionWrapper", "residual_input", "residual_units", "LimitActionSpace",
-           "make_rescaled_env", "rescale_action", "rescale_map", "scratch_action_limit", "u_per_action"]
+__all__ = ["DEFAULT_RESIDUAL_SCALE", "ResidualActionWrapper", "residual_input", "residual_units",
+           "resolve_base_obs_scale", "LimitActionSpace", "make_rescaled_env", "rescale_action", "rescale_map",
+           "scratch_action_limit", "u_per_action"]
+
+#: Residual authority (rad/s^3 at a = +-1) where a train config or caller gives none.
+DEFAULT_RESIDUAL_SCALE = 1e3
 
 
 def u_per_action(u_max: float, action_units: str) -> float:
@@ -74,6 +78,15 @@ def residual_input(u_base: np.ndarray, a: np.ndarray, action_scale: float,
     if base_bound is not None:
         u_base = np.clip(u_base, -base_bound, base_bound)
     return u_base + action_scale * a
+
+
+def resolve_base_obs_scale(env: Any, given: float | None = None) -> float:
+    """Divisor (rad/s^3) of the base action appended to the observation: ``given``, else the
+    env's reward ``effort_scale`` (the scale of its Q(u) entry), else 1e3."""
+    if given is None:
+        reward = getattr(getattr(getattr(env, "unwrapped", env), "config", None), "reward", None)
+        given = getattr(reward, "effort_scale", 1e3)
+    return float(given)
 
 
 def _env_u_per_action(env: gym.Env) -> float:
@@ -113,7 +126,7 @@ class ResidualActionWrapper(gym.Wrapper):
     :func:`~agents.experiments.rollout.run_episode` would feed it.
     """
 
-    def __init__(self, env: gym.Env, base_policy: Any, scale: float = 1e3,
+    def __init__(self, env: gym.Env, base_policy: Any, scale: float = DEFAULT_RESIDUAL_SCALE,
                  include_base_action_in_obs: bool = False, base_obs_scale: float | None = None,
                  clip_base: bool = False):
         super().__init__(env)
@@ -134,10 +147,7 @@ class ResidualActionWrapper(gym.Wrapper):
         # env action units per unit a, and the base's clip bound (None: unclipped)
         self.action_scale, self.base_bound = residual_units(self.scale, self.u_max, self.u_per_action,
                                                             self.clip_base)
-        if base_obs_scale is None:
-            reward = getattr(getattr(base, "config", None), "reward", None)
-            base_obs_scale = getattr(reward, "effort_scale", 1e3)
-        self.base_obs_scale = float(base_obs_scale)
+        self.base_obs_scale = resolve_base_obs_scale(base, base_obs_scale)
         self.action_space = spaces.Box(-1.0, 1.0, inner.shape, np.float32)
         if self.include_base_action_in_obs:
             obs_space = env.observation_space

@@ -64,20 +64,20 @@ Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` sta
 
 from __future__ import annotations
 
-import copy
 import math
 import platform
 import shutil
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
-from agents.learning.config import load_train_config, portable_paths, run_files, train_run_config
-from agents.learning.envs import build_env, feature_names
+from agents.learning.config import load_train_config
+from agents.learning.envs import feature_names, template_env
+from agents.learning.finetune import init_from_run
+from agents.learning.interrupt import save_interrupted
+from agents.learning.manifest import manifest
 from agents.learning.model import (
     check_hyperparams,
     check_zero_initial_action,
@@ -85,11 +85,9 @@ from agents.learning.model import (
     make_model,
 )
 from agents.outputs import check_run_dir, write_json, write_provenance
-from agents.paths import resolve_config
-from agents.run_config import controller_dict
-from predef_env.config import ConfigError, check_int, dump_yaml, load_yaml
+from predef_env.config import check_int, dump_yaml
 
-__all__ = ["train"]
+__all__ = ["train", "init_from_run", "save_interrupted"]
 
 
 def _progress_bar_available() -> bool:
@@ -156,47 +154,43 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         resume_model,
     )
     from agents.learning.model import algo_class
-    from agents.learning.vec_envs import VecFixedSeeds, build_vec_env
+    from agents.learning.vec_envs import VecFixedSeeds, action_wrapper, build_vec_env
 
     started = time.time()
-    cfg = load_train_config(algo, config_path, overrides)
-    if run_config is not None:
-        cfg["run_config"] = str(resolve_config(run_config, "run", what="run_config"))
-    if controller is not None:
-        cfg["controller"] = str(resolve_config(controller, "controller", what="controller"))
-    if env_overrides:
-        cfg["env_overrides"] = {**cfg["env_overrides"], **env_overrides}
-    timesteps = timesteps if timesteps is not None else cfg.get("n_timesteps", 10_000)
-    timesteps = check_int("timesteps", timesteps, 1)
+    cfg = load_train_config(algo, config_path, overrides, run_config=run_config,
+                            controller=controller, env_overrides=env_overrides)
+    timesteps = check_int("timesteps", timesteps if timesteps is not None else cfg.n_timesteps, 1)
     check_hyperparams(cfg, residual, backend)
     out = Path(out)
     if not resume:
         _prepare_run_dir(out, overwrite)
     out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(int(cfg["torch_threads"]))
+    torch.set_num_threads(cfg.torch_threads)
     set_random_seed(seed)  # python random, numpy, torch: the one place seeds are set
 
-    n_envs = int(cfg["n_envs"])
+    n_envs = cfg.n_envs
     hp = hyperparams(cfg, residual)
     gamma = float(hp.get("gamma", 0.99))
-    norm = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0,
-            **cfg["normalize"]}
+    norm = cfg.normalize
     ckpt = latest_checkpoint(out) if resume else None
     (out / "monitor").mkdir(exist_ok=True)  # VecMonitor: one CSV per (resumed) segment
     monitor = out / "monitor" / ("train" if ckpt is None else f"train_from_{ckpt.steps}")
-    venv = build_vec_env(cfg, residual, n_envs, monitor_file=str(monitor))
-    venv.seed(seed)  # row i gets seed + i (as make_vec_env)
-    venv = VecNormalize(venv, gamma=gamma, **norm)
+    # the one raw env of the training settings: the stack's spaces, features and base
+    # controller matching, and what resolved_config.yaml records
+    template = template_env(cfg)
+    train_stack = build_vec_env(cfg, residual, n_envs, monitor_file=str(monitor), template=template)
+    train_stack.seed(seed)  # row i gets seed + i (as make_vec_env)
+    venv = VecNormalize(train_stack, gamma=gamma, norm_obs=norm.norm_obs, norm_reward=norm.norm_reward,
+                        clip_obs=norm.clip_obs, clip_reward=norm.clip_reward)
 
-    ev = cfg["eval"]
-    eval_seeds = list(ev.get("seeds") or [100_000 + i for i in range(int(ev.get("n_episodes", 3)))])
-    n_eval = int(ev.get("n_episodes", len(eval_seeds)))
+    ev = cfg.eval
+    eval_seeds, n_eval = ev.episode_seeds, ev.episodes
     # One row per evaluation episode, stepped together (one batched predict per step); row i
     # plays held-out seed i at every evaluation.
     eval_env = VecFixedSeeds(build_vec_env(cfg, residual, n_eval, evaluation=True),
                              [eval_seeds[i % len(eval_seeds)] for i in range(n_eval)])
-    eval_env = VecNormalize(eval_env, training=False, norm_obs=norm["norm_obs"], norm_reward=False,
-                            clip_obs=norm["clip_obs"], gamma=gamma)
+    eval_env = VecNormalize(eval_env, training=False, norm_obs=norm.norm_obs, norm_reward=False,
+                            clip_obs=norm.clip_obs, gamma=gamma)
 
     tb_dir = str(out / "tb")
     try:
@@ -208,20 +202,19 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     else:
         model = make_model(cfg, residual, venv, seed, tb_dir, verbose, backend)
     initial_action = check_zero_initial_action(model) if residual and ckpt is None else None
-    if residual and ckpt is None and cfg["residual"].get("zero_init", True) and initial_action != 0.0:
+    if residual and ckpt is None and cfg.residual.zero_init and initial_action != 0.0:
         raise RuntimeError(f"residual agent's initial deterministic action is {initial_action}, not 0")
-    env0 = build_env(cfg, residual)  # one env of the training stack: spaces, features, settings
-    if cfg.get("init_from") and ckpt is None:  # fine-tune: a resumed run has its own weights
-        init_from_run(model, venv, cfg["init_from"], cfg["algo"], residual,
-                      feature_names(cfg, env0.unwrapped, residual)[0])
+    if cfg.init_from is not None and ckpt is None:  # fine-tune: a resumed run has its own weights
+        init_from_run(model, venv, cfg.init_from, cfg.algo, residual,
+                      feature_names(cfg, template, residual)[0])
 
-    eval_freq = max(int(ev.get("freq", 10_000)) // n_envs, 1)
+    eval_freq = max(ev.freq // n_envs, 1)
     plateau = None
-    if ev.get("plateau_fraction"):  # issue 12: a run ends when its eval curve is flat that long
+    if ev.plateau_fraction:  # a run ends when its eval curve is flat that long
         from agents.learning.callbacks import StopOnPlateau
 
-        plateau = StopOnPlateau(int(float(ev["plateau_fraction"]) * timesteps), after=callback_after_eval,
-                                min_steps=int(ev.get("plateau_min_steps") or 0))
+        plateau = StopOnPlateau(int(float(ev.plateau_fraction) * timesteps), after=callback_after_eval,
+                                min_steps=int(ev.plateau_min_steps or 0))
         callback_after_eval = plateau
     callbacks = [
         BatchedEvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=eval_freq, log_path=str(out),
@@ -229,18 +222,18 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
                      callback_on_new_best=SaveVecNormalizeOnBest(
                          str(out / "vecnormalize_best.pkl")),
                      callback_after_eval=callback_after_eval),
-        PrunedCheckpointCallback(save_freq=max(int(cfg["checkpoint_freq"]) // n_envs, 1),
+        PrunedCheckpointCallback(save_freq=max(cfg.checkpoint_freq // n_envs, 1),
                                  save_path=str(out / "checkpoints"), save_vecnormalize=True,
-                                 save_replay_buffer=True, keep=int(cfg["checkpoint_keep"])),
+                                 save_replay_buffer=True, keep=cfg.checkpoint_keep),
     ]
     if ckpt is not None:
         restore_eval_log(callbacks[0], out, ckpt.steps)
-    warmup = int(cfg["residual"].get("warmup_steps", 0)) if residual else 0
+    warmup = cfg.residual.warmup_steps if residual else 0
     if warmup > 0:
         callbacks.append(ActorFreezeCallback(warmup))
 
-    resolved = _resolved(cfg, residual, timesteps, seed, env0, eval_seeds, n_eval, hp)
-    resolved["backend"] = backend
+    resolved = manifest(cfg, residual, timesteps, seed, template, action_wrapper(train_stack), hp,
+                        backend)
     dump_yaml(resolved, out / "resolved_config.yaml")
     bar = bool(progress_bar) and _progress_bar_available()
     t0 = time.perf_counter()
@@ -264,39 +257,12 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
                if wall > 0 else math.nan,
                "initial_max_abs_action": initial_action, "n_envs": n_envs, "backend": backend,
                "resumed_from_steps": ckpt.steps if ckpt is not None else None,
-               "torch_threads": int(cfg["torch_threads"]), "platform": platform.platform()}
+               "torch_threads": cfg.torch_threads, "platform": platform.platform()}
     write_provenance(out, resolved, started)
     write_json(summary, out / "train_summary.json")  # last: the run is complete
     venv.close()
     eval_env.close()
     return summary
-
-
-def init_from_run(model: Any, venv: Any, spec: Mapping[str, str], algo: str, residual: bool,
-                  features: Sequence[str]) -> None:
-    """Load the networks of the run ``spec["run"]`` (``best_model.zip`` or ``model.zip``, SB3's
-    ``set_parameters``: weights and optimiser state) into ``model`` and its VecNormalize
-    observation (and return) statistics into ``venv``, which keeps updating them. The run must
-    be of the same algorithm, kind (residual or not) and ``features`` (this run's observation
-    entries); the new config's hyperparameters (learning rate, ...) apply from the first update."""
-    import pickle
-
-    run = Path(spec["run"])
-    resolved = load_yaml(run / "resolved_config.yaml")
-    if resolved.get("algo") != algo or bool(resolved.get("residual_agent")) != residual:
-        raise ConfigError(f"init_from.run {run} is a {resolved.get('algo')} "
-                          f"{'residual' if resolved.get('residual_agent') else 'from-scratch'} run; "
-                          f"this one is {algo} {'residual' if residual else 'from scratch'}")
-    if list(resolved.get("features", [])) != list(features):
-        raise ConfigError(f"init_from.run {run} was trained on features {resolved.get('features')}, "
-                          f"this run's are {list(features)} (obs_exclude / include_base_action_in_obs)")
-    model_file, vn_file = run_files(run, spec["which"])
-    model.set_parameters(str(model_file), exact_match=True, device=model.device)
-    if vn_file.is_file():
-        with vn_file.open("rb") as fh:
-            saved = pickle.load(fh)
-        venv.obs_rms = copy.deepcopy(saved.obs_rms)
-        venv.ret_rms = copy.deepcopy(saved.ret_rms)
 
 
 def _prepare_run_dir(out: Path, overwrite: bool) -> None:
@@ -309,61 +275,3 @@ def _prepare_run_dir(out: Path, overwrite: bool) -> None:
     if overwrite and out.is_dir():
         for child in out.iterdir():
             shutil.rmtree(child) if child.is_dir() and not child.is_symlink() else child.unlink()
-
-
-def save_interrupted(model: Any, out: Path) -> Path:
-    """Save ``model`` (and its VecNormalize statistics, replay buffer) as the newest checkpoint.
-
-    Named as CheckpointCallback names its files, so a resumed run
-    (:func:`agents.learning.checkpoints.latest_checkpoint`) starts from it. Returns the model file.
-    """
-    from agents.learning.checkpoints import PREFIX
-
-    folder = Path(out) / "checkpoints"
-    folder.mkdir(parents=True, exist_ok=True)
-    steps = int(model.num_timesteps)
-    path = folder / f"{PREFIX}_{steps}_steps.zip"
-    model.save(path)
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        vn.save(str(folder / f"{PREFIX}_vecnormalize_{steps}_steps.pkl"))
-    if getattr(model, "replay_buffer", None) is not None:
-        model.save_replay_buffer(folder / f"{PREFIX}_replay_buffer_{steps}_steps.pkl")
-    return path
-
-
-def _resolved(cfg: Mapping[str, Any], residual: bool, timesteps: int, seed: int, env0: Any,
-              eval_seeds: list[int], n_eval: int, hp: Mapping[str, Any]) -> dict[str, Any]:
-    """Everything needed to rebuild the agent's inputs and outputs (see load_policy_dir);
-    ``env0`` is one wrapped env of the training stack (:func:`build_env`, the same wrappers
-    per env as the vector stack)."""
-    import stable_baselines3
-    import torch
-
-
-    base = env0.unwrapped
-    names, keep = feature_names(cfg, base, residual)
-    run = train_run_config(cfg)
-    out = {k: v for k, v in portable_paths(cfg).items() if k not in ("hyperparams",)}
-    out.update({
-        "residual_agent": residual, "seed": seed, "timesteps": timesteps,
-        "hyperparams_resolved": {k: (v if not isinstance(v, Mapping) else dict(v))
-                                 for k, v in hp.items()},
-        "env_resolved": base.resolved_config(), "run_config_resolved": {
-            "env": dict(run.env), "env_id": run.env_id, "x0": run.x0, "band": run.band, "seed": run.seed},
-        "obs_dim": int(base.observation_space.shape[0]), "features": names,
-        "feature_indices": keep, "eval_seeds": eval_seeds,
-        "eval_episodes": n_eval,
-        "versions": {"stable_baselines3": str(stable_baselines3.__version__),
-                     "torch": str(torch.__version__), "gymnasium": str(gym.__version__)},
-    })
-    if residual:
-        out["controller_resolved"] = controller_dict(run, cfg.get("controller"))
-        out["residual_resolved"] = {"scale": float(cfg["residual"].get("scale", 1e3)),
-                                    "include_base_action_in_obs":
-                                        bool(cfg["residual"].get("include_base_action_in_obs", False)),
-                                    "base_obs_scale": env0.get_wrapper_attr("base_obs_scale"),
-                                    "clip_base": bool(cfg["residual"].get("clip_base", False))}
-    else:
-        out["u_limit_resolved"] = float(env0.get_wrapper_attr("u_limit"))
-    return out

@@ -5,16 +5,17 @@
 same storage joins the study (:mod:`agents.learning._storage`: no ``--storage`` = the local
 journal file ``DIR/study.log``; ``postgresql://...`` = one study for workers on many
 machines). Each worker runs ``N`` trials. A trial samples the algorithm's table in
-:data:`SEARCH_SPACES` (rl_zoo3's ``hyperparams_opt.py`` style: one function per algorithm
-returning dotted train-config overrides), trains ``T`` env steps with
+:data:`~agents.learning.search_spaces.SEARCH_SPACES` (rl_zoo3's ``hyperparams_opt.py`` style:
+one function per algorithm returning dotted train-config overrides), trains ``T`` env steps with
 :func:`~agents.learning.training.train` into ``DIR/trials/<number>/``, reports the mean
 EvalCallback return after each of ``--n-evaluations`` evaluations
 (:class:`~agents.learning.callbacks.ReportToTrial`) so the pruner (:data:`PRUNERS`, median by
-default) can stop it, and returns the last one. Sampler: :data:`SAMPLERS` (TPE by default).
+default) can stop it, and returns the last one. Sampler: :data:`SAMPLERS` (TPE by default;
+the tables and the search spaces are in :mod:`agents.learning.search_spaces`).
 
 Written: ``DIR/study.log`` (local storage), ``DIR/trials/<n>/`` (run directories),
 ``DIR/best_config.yaml`` and the tuned train config (default
-``configs/train/tuned/<algo>[_residual[_<base>]]_<task>.yaml``): the algorithm's train YAML
+``DIR/<algo>[_residual[_<base>]]_<task>.yaml``, or ``--config-out``): the algorithm's train YAML
 with the best trial's values set, loadable by ``predef train --config``. Both are rewritten
 whenever a trial beats the best (an Optuna ``(study, trial)`` callback).
 
@@ -30,8 +31,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, normalise_url, open_storage, open_study
-from agents.learning.config import load_train_config
+from agents.learning._storage import LOCAL_STUDY_FILE, normalise_url, open_storage, open_study
+from agents.learning.config import TrainConfig, load_train_config, set_dotted
+from agents.learning.search_spaces import PRUNERS, SAMPLERS, SEARCH_SPACES, probe_space
 from agents.outputs import dumps_json
 from agents.paths import CONFIG_DIR, rel_path
 from predef_env.config import ConfigError, dump_yaml, load_yaml
@@ -53,129 +55,23 @@ def task_run_config(env_id: str) -> Path:
     return TASK_RUN_CONFIGS[env_id]
 
 
-# --- search spaces (rl_zoo3 hyperparams_opt.py style) ------------------------------------------
-_NET_ARCH = {"small": [64, 64], "medium": [256, 256]}
-
-
-# Action scales (rad/s^3; the RL ids' 24 V supply is 14953): None = the whole supply.
-# From scratch SAC learned at 67 % of the supply and not at 100 % in a pilot
-# (results/rl/offpolicy_pilot), so the scale is a hyperparameter, not a task constant.
-_SCRATCH_U_LIMITS = [None, 10_000.0, 7_500.0]
-_RESIDUAL_SCALES = [4_000.0, 8_000.0, 15_000.0]
-
-
-def _action_scale(trial: Any, residual: bool) -> dict[str, Any]:
-    if residual:
-        return {"residual.scale": trial.suggest_categorical("residual_scale", _RESIDUAL_SCALES)}
-    return {"scratch.u_limit": trial.suggest_categorical("u_limit", _SCRATCH_U_LIMITS)}
-
-
-def _ppo_space(trial: Any, residual: bool) -> dict[str, Any]:
-    # n_steps is per env: the shipped config steps 64 envs in one batch (issue 11), so the
-    # rollout is n_steps x 64 samples (1024-8192) and a minibatch 256-2048 of them; rl_zoo3's
-    # 256-2048 steps per env would make one rollout 16k-131k samples.
-    hp = {
-        "batch_size": trial.suggest_categorical("batch_size", [256, 512, 1024, 2048]),
-        "n_steps": trial.suggest_categorical("n_steps", [16, 32, 64, 128]),
-        "gamma": trial.suggest_categorical("gamma", [0.95, 0.98, 0.99, 0.995, 0.999]),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
-        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
-        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
-        "n_epochs": trial.suggest_categorical("n_epochs", [3, 5, 10]),
-        "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98, 0.99]),
-        "max_grad_norm": trial.suggest_categorical("max_grad_norm", [0.3, 0.5, 1.0, 2.0]),
-        "vf_coef": trial.suggest_float("vf_coef", 0.0, 1.0),
-    }
-    arch = _NET_ARCH[trial.suggest_categorical("net_arch", list(_NET_ARCH))]
-    hp["policy_kwargs.net_arch"] = {"pi": arch, "vf": arch}
-    hp["policy_kwargs.activation_fn"] = trial.suggest_categorical("activation_fn", ["tanh", "relu"])
-    out = {f"hyperparams.{k}": v for k, v in hp.items()}
-    std_key = "residual.log_std_init" if residual else "hyperparams.policy_kwargs.log_std_init"
-    out[std_key] = trial.suggest_float("log_std_init", -4.0, 0.0)
-    out.update(_action_scale(trial, residual))
-    return out
-
-
-def _off_policy_common(trial: Any) -> dict[str, Any]:
-    # gradient steps per vector step = train_freq x k: with n_envs 8, k = 1 is an update-to-data
-    # ratio of 1/8 and k = 2 of 1/4 (the grid's); rl_zoo3's k = 1 at n_envs = 1 would be 8x the
-    # cost per env step.
-    train_freq = trial.suggest_categorical("train_freq", [1, 2, 4, 8])
-    k = trial.suggest_categorical("gradient_steps_per_step", [1, 2])
-    return {
-        "gamma": trial.suggest_categorical("gamma", [0.95, 0.98, 0.99, 0.995, 0.999]),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-2, log=True),
-        "batch_size": trial.suggest_categorical("batch_size", [64, 128, 256, 512]),
-        "buffer_size": trial.suggest_categorical("buffer_size", [10_000, 100_000, 1_000_000]),
-        "tau": trial.suggest_categorical("tau", [0.001, 0.005, 0.01, 0.02, 0.05]),
-        "train_freq": train_freq,
-        "gradient_steps": train_freq * k,
-        "policy_kwargs.net_arch": _NET_ARCH[trial.suggest_categorical("net_arch", list(_NET_ARCH))],
-    }
-
-
-def _sac_space(trial: Any, residual: bool) -> dict[str, Any]:
-    hp = _off_policy_common(trial)
-    # residual agents keep their small exploration (config's residual.hyperparams)
-    section = "residual" if residual else "scratch"
-    return {**{f"{section}.hyperparams.{k}": v for k, v in hp.items()}, **_action_scale(trial, residual)}
-
-
-def _td3_space(trial: Any, residual: bool) -> dict[str, Any]:
-    section = "residual" if residual else "scratch"
-    out = {f"{section}.hyperparams.{k}": v for k, v in _off_policy_common(trial).items()}
-    std = trial.suggest_float("noise_std", 0.0 if residual else 0.05, 0.3 if residual else 1.0)
-    if residual:
-        out["residual.noise_std"] = std
-    else:
-        out.update({"scratch.hyperparams.noise_type": "normal", "scratch.hyperparams.noise_std": std})
-    out.update(_action_scale(trial, residual))
-    return out
-
-
-# algo -> (trial, residual) -> dotted train-config overrides
-SEARCH_SPACES: dict[str, Callable[[Any, bool], dict[str, Any]]] = {
-    "ppo": _ppo_space, "sac": _sac_space, "td3": _td3_space}
-
-
-def _tpe(seed: int | None):
-    return import_optuna().samplers.TPESampler(n_startup_trials=5, multivariate=True, seed=seed)
-
-
-def _random(seed: int | None):
-    return import_optuna().samplers.RandomSampler(seed=seed)
-
-
-def _median(n_evaluations: int):
-    return import_optuna().pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=n_evaluations // 3)
-
-
-def _no_pruner(n_evaluations: int):
-    return import_optuna().pruners.NopPruner()
-
-
-SAMPLERS: dict[str, Callable[[int | None], Any]] = {"tpe": _tpe, "random": _random}
-PRUNERS: dict[str, Callable[[int], Any]] = {"median": _median, "none": _no_pruner}
-
-
 # --- checks --------------------------------------------------------------------------------------
 
 
-def check_hyperparams(algo: str, cfg: Mapping[str, Any], extra: Mapping[str, Any] | None = None) -> None:
-    """:func:`agents.learning.model.check_hyperparams` of a loaded train config for both agents.
+def check_hyperparams(algo: str, cfg: TrainConfig, extra: Mapping[str, Any] | None = None) -> None:
+    """:func:`agents.learning.model.check_hyperparams` of a train config for both agents.
 
-    ``extra`` (dotted keys such as a search space's ``hyperparams.gamma``) is applied to a copy
-    of ``cfg`` first; then the scratch and the residual agent's hyperparameters are each
-    checked (names against the SB3 class, known ranges). Builds no environment.
+    ``extra`` (dotted keys such as a search space's ``hyperparams.gamma``) is applied first
+    (:meth:`~agents.learning.config.TrainConfig.with_overrides`: checked as on loading); then
+    the scratch and the residual agent's hyperparameters are each checked (names against the
+    SB3 class, known ranges). Builds no environment.
     """
-    import copy
-
-    from agents.learning.config import _set_dotted
     from agents.learning.model import check_hyperparams as check_agent_hyperparams
 
-    cfg = copy.deepcopy({**cfg, "algo": algo})
-    for dotted, value in (extra or {}).items():
-        _set_dotted(cfg, dotted, value)
+    if cfg.algo != algo:
+        raise ConfigError(f"train config {cfg.config_path} is for algo {cfg.algo!r}, not {algo!r}")
+    if extra:
+        cfg = cfg.with_overrides(extra)
     for residual in (False, True):
         check_agent_hyperparams(cfg, residual)
 
@@ -239,12 +135,12 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
     cfg = load_train_config(algo, config_path, overrides)
     check_hyperparams(algo, cfg)  # overrides applied by load_train_config
     space = SEARCH_SPACES[algo]
-    check_hyperparams(algo, cfg, _probe_space(algo, residual))
+    check_hyperparams(algo, cfg, probe_space(algo, residual))
     out = Path(out)
     config_out = Path(config_out) if config_out is not None else out / tuned_config_name(
         algo, residual, env_id, controller)
     record = {"command": "tune", "algo": algo, "residual": bool(residual), "env": env_id,
-              "timesteps": timesteps, "config": rel_path(cfg["config_path"]),
+              "timesteps": timesteps, "config": rel_path(cfg.config_path),
               "controller": rel_path(controller) if controller else None}
     if storage is not None:  # remote: check it before anything is written here
         store = open_storage(storage, out / LOCAL_STUDY_FILE)
@@ -296,19 +192,6 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
     return _summary(the_study, config_out)
 
 
-def _probe_space(algo: str, residual: bool) -> dict[str, Any]:
-    """The overrides of one walk through a search space (first choice, lower bound), for checks."""
-
-    class Probe:
-        def suggest_categorical(self, name, choices):
-            return choices[0]
-
-        def suggest_float(self, name, low, high, log=False):
-            return low
-
-    return SEARCH_SPACES[algo](Probe(), residual)
-
-
 def _worker_id() -> str:
     import os
     import socket
@@ -330,24 +213,22 @@ def _summary(study: Any, config_out: Path) -> dict[str, Any]:
     return out
 
 
-def _write_tuned_config(study: Any, algo: str, cfg: Mapping[str, Any], run_config: Path | None,
+def _write_tuned_config(study: Any, algo: str, cfg: TrainConfig, run_config: Path | None,
                         controller: str | Path | None, overrides: Mapping[str, Any], out: Path,
                         config_out: Path, storage: str | None) -> None:
     """The train YAML with the best trial's values (and the fixed overrides) set."""
-    from agents.learning.config import _set_dotted
-
     try:
         best = study.best_trial
     except ValueError:  # no complete trial yet
         return
-    data = load_yaml(cfg["config_path"])
+    data = load_yaml(cfg.config_path)
     for dotted, value in {**overrides, **best.user_attrs.get("overrides", {})}.items():
-        _set_dotted(data, dotted, value)
-    data["run_config"] = rel_path(run_config if run_config is not None else cfg["run_config"])
+        set_dotted(data, dotted, value)
+    data["run_config"] = rel_path(run_config if run_config is not None else cfg.run_config)
     if controller is not None:
         data["controller"] = rel_path(controller)
     elif isinstance(data.get("controller"), str):
-        data["controller"] = rel_path(cfg["controller"])
+        data["controller"] = rel_path(cfg.controller)
     data["description"] = (f"{data.get('description', algo)}; tuned: study {study.study_name!r} "
                            f"trial {best.number}, mean eval return {best.value:.6g}")
     where = "" if storage is None else f" --storage {_redacted(storage)}"

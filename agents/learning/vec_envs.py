@@ -27,28 +27,29 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, VecNormalize
 
-from agents.learning.config import train_run_config
-from agents.learning.envs import base_controller, eval_env_settings, feature_names
+from agents.learning.config import TrainConfig
+from agents.learning.envs import base_controller, feature_names, template_env
 from agents.learning.residual import (
     rescale_map,
     residual_input,
     residual_units,
+    resolve_base_obs_scale,
     scratch_action_limit,
     u_per_action,
 )
-from agents.run_config import env_settings, make_env
+from agents.run_config import env_settings
 from predef_env import QuantizedElectromechVectorEnv
 from predef_env.sb3 import SB3VecEnvAdapter
 
 __all__ = ["VecSelectObservation", "VecRescaleAction", "VecResidualAction", "VecFixedSeeds",
-           "build_vec_env", "StepMaps", "step_maps"]
+           "build_vec_env", "vector_env", "action_wrapper", "StepMaps", "step_maps"]
 
 
 def _bound(space: spaces.Box) -> float:
@@ -289,32 +290,41 @@ def step_maps(venv: VecEnv) -> StepMaps | None:
         venv = venv.venv
 
 
-def vector_env(cfg: Mapping[str, Any], n: int, evaluation: bool = False) -> SB3VecEnvAdapter:
+def vector_env(cfg: TrainConfig, n: int, evaluation: bool = False) -> SB3VecEnvAdapter:
     """The raw environment of ``cfg`` (training or evaluation settings) as an SB3 VecEnv of n."""
-    run = train_run_config(cfg)
-    overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
-    settings = {**env_settings(run), **overrides, "normalize_obs": False}
+    settings = {**env_settings(cfg.run), **cfg.env_settings(evaluation), "normalize_obs": False}
     return SB3VecEnvAdapter(QuantizedElectromechVectorEnv(int(n), **settings), info_keys=())
 
 
-def build_vec_env(cfg: Mapping[str, Any], residual: bool, n: int, evaluation: bool = False,
-                  monitor_file: str | None = None) -> VecEnv:
-    """The wrapped training (or evaluation) VecEnv of ``n`` rows (see module docstring)."""
-    run = train_run_config(cfg)
-    overrides = eval_env_settings(cfg) if evaluation else dict(cfg.get("env_overrides") or {})
-    template = make_env(run, **overrides, normalize_obs=False)  # spaces, controller matching
+def build_vec_env(cfg: TrainConfig, residual: bool, n: int, evaluation: bool = False,
+                  monitor_file: str | None = None, template: Any = None) -> VecEnv:
+    """The wrapped training (or evaluation) VecEnv of ``n`` rows (see module docstring).
+
+    ``template``: a raw env of the same settings (:func:`~agents.learning.envs.template_env`)
+    whose spaces, features and base-controller matching the stack uses; built here if None.
+    """
+    if template is None:
+        template = template_env(cfg, evaluation)
     venv: VecEnv = vector_env(cfg, n, evaluation)
     if residual:
-        r = cfg["residual"]
-        scale = r.get("base_obs_scale")
-        if scale is None:
-            scale = getattr(getattr(template.config, "reward", None), "effort_scale", 1e3)
-        venv = VecResidualAction(venv, base_controller(cfg, template), float(r.get("scale", 1e3)),
-                                 float(scale), bool(r.get("include_base_action_in_obs", False)),
-                                 bool(r.get("clip_base", False)))
+        r = cfg.residual
+        venv = VecResidualAction(venv, base_controller(cfg, template), r.scale,
+                                 resolve_base_obs_scale(template, r.base_obs_scale),
+                                 r.include_base_action_in_obs, r.clip_base)
     else:
-        venv = VecRescaleAction(venv, cfg["scratch"].get("u_limit"))
+        venv = VecRescaleAction(venv, cfg.scratch.u_limit)
     _, keep = feature_names(cfg, template, residual)
     if len(keep) != venv.observation_space.shape[0]:
         venv = VecSelectObservation(venv, keep)
     return VecMonitor(venv, filename=monitor_file)
+
+
+def action_wrapper(venv: VecEnv) -> VecResidualAction | VecRescaleAction:
+    """The agent's action layer of a stack that :func:`build_vec_env` built (its ``scale``,
+    ``base_obs_scale`` or ``u_limit`` are what the run applies)."""
+    layer = venv
+    while not isinstance(layer, (VecResidualAction, VecRescaleAction)):
+        if not hasattr(layer, "venv"):
+            raise ValueError(f"{type(venv).__name__} holds no VecResidualAction or VecRescaleAction")
+        layer = layer.venv
+    return layer

@@ -137,7 +137,7 @@ def test_residual_agent_initial_action_is_exactly_zero(algo):
 
         obs = torch.zeros((4, *model.observation_space.shape))
         _, log_std, _ = model.policy.actor.get_action_dist_params(obs)
-        np.testing.assert_allclose(log_std.detach().numpy(), cfg["residual"]["log_std_init"])
+        np.testing.assert_allclose(log_std.detach().numpy(), cfg.residual.log_std_init)
 
 
 # --- smoke: train, save, load back through load_policy_dir ------------------------------------

@@ -85,8 +85,8 @@ def test_tune_on_local_file_writes_study_trials_and_tuned_config(tmp_path):
     assert {p.name for p in (out / "trials").iterdir()} == {"0", "1"}
     cfg = load_train_config("ppo", out / "tuned.yaml")  # a valid train config
     best = study.best_trial
-    assert cfg["hyperparams"]["learning_rate"] == pytest.approx(best.params["learning_rate"])
-    assert cfg["hyperparams"]["n_steps"] == 64  # fixed by --set, not tuned
+    assert cfg.hyperparams["learning_rate"] == pytest.approx(best.params["learning_rate"])
+    assert cfg.hyperparams["n_steps"] == 64  # fixed by --set, not tuned
     # a second run of the same command joins the study
     assert main(_tune_args(out, "--trials", "1")) == 0
     assert len(optuna.load_study(study_name="s", storage=open_storage(None, out / "study.log")).trials) == 3
@@ -141,7 +141,7 @@ def test_search_spaces_tune_the_action_scale_and_load_as_train_configs(algo, res
     train_freq, and a PPO rollout of the shipped 64 envs is 1024-8192 samples."""
     import optuna
 
-    from agents.learning.tune import SEARCH_SPACES
+    from agents.learning.search_spaces import SEARCH_SPACES
 
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=3))
     for _ in range(12):
@@ -150,13 +150,13 @@ def test_search_spaces_tune_the_action_scale_and_load_as_train_configs(algo, res
         scale_key = "residual.scale" if residual else "scratch.u_limit"
         assert scale_key in over
         cfg = load_train_config(algo, None, over)
-        check = cfg["residual" if residual else "scratch"]
-        assert check[scale_key.split(".")[1]] == over[scale_key]
+        agent = cfg.agent(residual)
+        assert getattr(agent, scale_key.split(".")[1]) == over[scale_key]
         if algo == "ppo":
-            hp = cfg["hyperparams"]
-            assert 1024 <= cfg["n_envs"] * hp["n_steps"] <= 8192  # samples per rollout
+            hp = cfg.hyperparams
+            assert 1024 <= cfg.n_envs * hp["n_steps"] <= 8192  # samples per rollout
         else:
-            hp = {**cfg["hyperparams"], **cfg["residual" if residual else "scratch"]["hyperparams"]}
+            hp = {**cfg.hyperparams, **agent.hyperparams}
             assert hp["gradient_steps"] % hp["train_freq"] == 0
         study.tell(trial, 0.0)
 

@@ -200,7 +200,7 @@ def trained(tmp_path_factory, tiny):
         d = tmp_path_factory.mktemp(f"{algo}_{residual}")
         summary = train(algo, residual=residual, timesteps=tiny.steps[algo], seed=0, out=d,
                         overrides=tiny(algo), progress_bar=False)
-        assert summary["n_envs"] == load_train_config(algo, overrides=tiny(algo))["n_envs"]
+        assert summary["n_envs"] == load_train_config(algo, overrides=tiny(algo)).n_envs
         out[algo] = d
     return out
 
