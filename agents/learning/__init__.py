@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from agents.learning.config import ALGOS, load_train_config
+from agents.learning.config import ALGOS, TrainConfig, load_train_config
 from agents.learning.envs import FixedSeedCycle, SelectObservation, build_env, eval_env_settings
 from agents.learning.residual import (
     LimitActionSpace,
@@ -52,6 +52,7 @@ __all__ = [
     "FixedSeedCycle",
     # configs and environments
     "ALGOS",
+    "TrainConfig",
     "load_train_config",
     "build_env",
     "eval_env_settings",

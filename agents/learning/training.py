@@ -21,15 +21,21 @@ The training stack (``n_envs`` rows of one batched vector env,
 ids) the wrappers divide them by its u_max (:func:`~agents.learning.residual.u_per_action`),
 and the base controller's u_base is then a supply fraction too (the task adapter's).
 
-The per-env stack of the same wrappers (:func:`agents.learning.envs.build_env`:
-ResidualActionWrapper or make_rescaled_env, SelectObservation) gives the same observations,
-rewards and episode ends row by row (tests/learning/test_vector_training.py); it supplies the
-spaces and settings saved in ``resolved_config.yaml``. The EvalCallback's episodes are the
+The train config is read once (:func:`agents.learning.config.load_train_config`: a
+:class:`~agents.learning.config.TrainConfig` holding its parsed run config). The stack is built
+once, on one raw template env of the training settings
+(:func:`agents.learning.envs.template_env`: spaces, features, base-controller matching);
+``resolved_config.yaml`` (:func:`agents.learning.manifest.manifest`) records that env and the
+stack's action layer. The per-env stack of the same wrappers
+(:func:`agents.learning.envs.build_env`: ResidualActionWrapper or make_rescaled_env,
+SelectObservation) gives the same observations, rewards and episode ends row by row
+(tests/learning/test_vector_training.py). The EvalCallback's episodes are the
 rows of one more vector env (row i plays held-out seed i at every evaluation), stepped with
 a numpy copy of the actor (:class:`~agents.learning.callbacks.BatchedEvalCallback`). ``--backend
 sbx`` trains sbx-rl's (JAX) PPO/SAC/TD3 on the same stack (optional extra ``sbx``;
 from-scratch agents). Ctrl-C saves the model at that step as the newest checkpoint
-(``checkpoints/rl_model_<steps>_steps.zip`` + VecNormalize statistics and replay buffer),
+(``checkpoints/rl_model_<steps>_steps.zip`` + VecNormalize statistics and replay buffer;
+:func:`agents.learning.interrupt.save_interrupted`),
 prints where, and ``predef train`` exits with 130.
 
 Episode length: training episodes default to ``t_final`` = 25 s (2 500 steps at dt = 0.01 s),
@@ -56,7 +62,7 @@ controller) and ``train_summary.json`` (timesteps, wall-clock, steps/s).
 
 Fine-tuning: ``init_from: {run: DIR, which: best|final}`` in the train config starts the
 networks (weights and optimiser state) and the VecNormalize observation statistics from a
-finished run of the same algorithm, kind and features (:func:`init_from_run`); the config's own
+finished run of the same algorithm, kind and features (:func:`agents.learning.finetune.init_from_run`); the config's own
 hyperparameters, environment and budget apply from there.
 
 Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` stays fast.
