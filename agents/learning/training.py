@@ -62,8 +62,9 @@ controller) and ``train_summary.json`` (timesteps, wall-clock, steps/s).
 
 Fine-tuning: ``init_from: {run: DIR, which: best|final}`` in the train config starts the
 networks (weights and optimiser state) and the VecNormalize observation statistics from a
-finished run of the same algorithm, kind and features (:func:`agents.learning.finetune.init_from_run`); the config's own
-hyperparameters, environment and budget apply from there.
+finished run of the same algorithm, kind and features
+(:func:`agents.learning.finetune.init_from_run`); the config's own hyperparameters,
+environment and budget apply from there.
 
 Heavy imports (torch, SB3) happen inside functions so that ``predef --help`` stays fast.
 """

@@ -18,7 +18,6 @@ from agents.learning.export import closed_loop_observations, export_policy
 from agents.policy import load_policy
 from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
-from tests.learning.test_training import TINY_ALGO
 
 RL = "predef_env/QuantizedElectromechRL-v0"
 BEST = f"best:{RL}"
@@ -84,14 +83,14 @@ def test_sb3_zip_with_tanh_actor_exports(tmp_path):
 
 
 @pytest.mark.slow
-def test_from_scratch_run_exports(tmp_path):
+def test_from_scratch_run_exports(tmp_path, tiny):
     """A predef train run from scratch (the RescaleAction map onto +-u_limit)."""
     from agents.learning.training import train
 
     run = tmp_path / "ppo"
     train("ppo", timesteps=256, seed=0, out=run, progress_bar=False,
           run_config="configs/tasks/QuantizedElectromechRL-v0.yaml",
-          overrides={**TINY_ALGO["ppo"], "eval.freq": 10_000, "eval.n_episodes": 1,
+          overrides={**tiny.algo["ppo"], "eval.freq": 10_000, "eval.n_episodes": 1,
                      "env_overrides": {"t_final": 1.0}, "checkpoint_freq": 10_000})
     for fmt in ("onnx", "torchscript"):
         out = tmp_path / f"scratch.{fmt}"
