@@ -40,7 +40,7 @@ Rendering              ``render_mode`` None, ``"rgb_array"`` (``render()`` retur
                        (400, 640, 3) frame: link at x1 over a ghost at y_r, strip charts of
                        e and of u vs Q(u); :mod:`predef_env.rendering`) or ``"human"`` (that
                        frame in a window at ``metadata["render_fps"]`` = 1/dt). Never changes
-                       a trajectory. Needs ``pip install -e ".[render]"`` (pygame).
+                       a trajectory. Needs ``pip install "predef-env[render]"`` (pygame).
 =====================  ===================================================================
 
 Observation entries (raw units; default scale used by ``normalize_obs``):
@@ -428,7 +428,7 @@ class QuantizedElectromechEnv(gym.Env):
 
         ``"rgb_array"``: a uint8 (H, W, 3) array; ``"human"``: shows it in a window at
         ``metadata["render_fps"]`` (also after every reset and step) and returns None.
-        Needs pygame (``pip install -e ".[render]"``; DependencyNotInstalled otherwise).
+        Needs pygame (``pip install "predef-env[render]"``; DependencyNotInstalled otherwise).
         """
         if self.render_mode is None:
             gym.logger.warn("You are calling render method without specifying any render mode. "

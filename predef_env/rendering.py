@@ -20,7 +20,7 @@ Each chart scales itself to the window's largest magnitude (printed at its top l
 :class:`HumanWindow` shows frames in a pygame window at a given rate ("human" mode), and
 :func:`tile_frames` puts several sub-environments' frames in a grid (the vector env).
 
-pygame comes with the ``render`` extra: ``pip install -e ".[render]"``; without it,
+pygame comes with the ``render`` extra: ``pip install "predef-env[render]"``; without it,
 :func:`import_pygame` raises :class:`gymnasium.error.DependencyNotInstalled` naming it. Headless
 machines need no display for ``rgb_array``; ``human`` there needs ``SDL_VIDEODRIVER=dummy``.
 """
@@ -45,7 +45,7 @@ from predef_env.quantizer import (
 __all__ = ["TraceBuffer", "FrameRenderer", "HumanWindow", "tile_frames", "quantizer_levels",
            "armature_voltage", "import_pygame"]
 
-INSTALL_HINT = 'pip install -e ".[render]"'
+INSTALL_HINT = 'pip install "predef-env[render]"'
 FRAME_SIZE = (640, 400)  # (W, H), pixels
 WINDOW_S = 5.0  # trailing window of the strip charts, s
 

@@ -19,7 +19,7 @@ and references, :func:`agents.experiments.evaluate.episode_seeds`) or the Monte 
   bootstrap band over runs.
 
 Bootstraps are seeded (``seed``), so a rerun gives the same intervals. rliable is reached
-lazily (``pip install -e ".[stats]"``).
+lazily (``pip install "predef-env[stats]"``).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def _rliable():
     try:
         from rliable import library, metrics
     except ImportError as exc:  # pragma: no cover - dev installs have it
-        raise ConfigError('statistics need rliable: pip install -e ".[stats]"') from exc
+        raise ConfigError('statistics need rliable: pip install "predef-env[stats]"') from exc
     return library, metrics
 
 

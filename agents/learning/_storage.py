@@ -19,7 +19,7 @@ Each study stores what it was made for as the user attr ``predef`` (a mapping, e
 ``{"command": "tune", "algo": "sac", ...}``); :func:`open_study` refuses a study whose
 record differs (a study made for another algorithm), naming the differing keys.
 
-Optuna, SQLAlchemy and psycopg are the ``tune`` extra (``pip install -e ".[tune]"``); they
+Optuna, SQLAlchemy and psycopg are the ``tune`` extra (``pip install "predef-env[tune]"``); they
 are imported inside the functions (:func:`import_optuna` names the extra when missing).
 """
 
@@ -42,7 +42,7 @@ def import_optuna():
     try:
         import optuna
     except ImportError as exc:  # pragma: no cover - dev installs have it
-        raise ConfigError('tuning and sweeps need optuna: pip install -e ".[tune]"') from exc
+        raise ConfigError('tuning and sweeps need optuna: pip install "predef-env[tune]"') from exc
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     import warnings
 
@@ -111,7 +111,7 @@ def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: in
                 time.sleep(0.5 * (attempt + 1))
     except ImportError as exc:
         raise ConfigError(f"--storage {_redact(url)}: its database driver is not installed ({exc}); "
-                          'pip install -e ".[tune]" installs psycopg for postgresql://') from None
+                          'pip install "predef-env[tune]" installs psycopg for postgresql://') from None
     except Exception as exc:  # sqlalchemy.exc.OperationalError / ArgumentError, ValueError
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"--storage {_redact(url)} is unreachable or invalid: {first}") from None

@@ -46,7 +46,7 @@ def algo_class(algo: str, backend: str = "sb3") -> type:
     try:
         module = importlib.import_module(BACKENDS[backend])
     except ImportError as exc:
-        raise ConfigError(f"backend {backend!r} needs sbx-rl: pip install 'predef-env[sbx]' "
+        raise ConfigError(f"backend {backend!r} needs sbx-rl: pip install \"predef-env[sbx]\" "
                           f"({exc})") from exc
     return getattr(module, ALGOS[algo])
 

@@ -111,9 +111,9 @@ def test_missing_pygame_names_the_extra(monkeypatch):
     env = QuantizedElectromechEnv(render_mode="rgb_array")
     env.reset(seed=0)
     env.step(np.array([1.0], dtype=np.float32))  # stepping needs no pygame
-    with pytest.raises(gym.error.DependencyNotInstalled, match=r'pip install -e "\.\[render\]"'):
+    with pytest.raises(gym.error.DependencyNotInstalled, match=r'pip install "predef-env\[render\]"'):
         env.render()
-    assert INSTALL_HINT == 'pip install -e ".[render]"'
+    assert INSTALL_HINT == 'pip install "predef-env[render]"'
 
 
 def test_record_video_writes_a_playable_file(tmp_path):
