@@ -7,7 +7,9 @@ them as the package ``agents.configs``, so :data:`CONFIG_DIR` comes from
 ``../my.yaml``) into a file, from any working directory: a relative path is looked up
 against the file that names it (``base_dir``), then the current directory, then the shipped
 configs; a bare name is a shipped config of that kind (``tuned`` ->
-``configs/controller/tuned.yaml`` for a controller, ``configs/tuned.yaml`` for a run config).
+``configs/controller/tuned.yaml`` for a controller, ``configs/tuned.yaml`` for a run config),
+and a name with folders one inside that kind's folder (``tuned/ppo_QuantizedElectromechRL-v0``
+-> ``configs/train/tuned/ppo_QuantizedElectromechRL-v0.yaml`` for a train config).
 :func:`portable_path` is how saved files record a config: ``configs/...`` for a shipped one,
 relative to the project for other files inside it, never an absolute machine path there.
 
@@ -46,9 +48,12 @@ _SUFFIXES = (".yaml", ".yml")
 
 
 def shipped_configs(kind: str = "run") -> list[str]:
-    """Names of the shipped configs of ``kind`` (file stems in its folder)."""
+    """Names of the shipped configs of ``kind``: file stems in its folder, and for a kind with
+    its own folder also those of its sub-folders (``tuned/ppo_QuantizedElectromechRL-v0``)."""
     folder = CONFIG_DIR / CONFIG_KINDS[kind]
-    return sorted(p.stem for p in folder.iterdir() if p.suffix in _SUFFIXES)
+    files = folder.rglob("*") if CONFIG_KINDS[kind] else folder.iterdir()
+    return sorted(p.relative_to(folder).with_suffix("").as_posix() for p in files
+                  if p.suffix in _SUFFIXES)
 
 
 def resolve_config(spec: str | os.PathLike, kind: str = "run",
@@ -77,9 +82,10 @@ def resolve_config(spec: str | os.PathLike, kind: str = "run",
         candidates += [Path.cwd() / path, PROJECT_ROOT / path]
         if path.parts and path.parts[0] == "configs":  # configs/... from any directory
             candidates.append(CONFIG_DIR.joinpath(*path.parts[1:]))
-        if len(path.parts) == 1 and path.suffix not in _SUFFIXES:  # a shipped config's name
+        # a shipped config's name; in a kind's own folder also a nested one (tuned/NAME)
+        if path.suffix not in _SUFFIXES and (len(path.parts) == 1 or CONFIG_KINDS[kind]):
             folder = CONFIG_DIR / CONFIG_KINDS[kind]
-            candidates += [folder / f"{path.name}{s}" for s in _SUFFIXES]
+            candidates += [folder.joinpath(*path.parts[:-1], f"{path.name}{s}") for s in _SUFFIXES]
     for c in candidates:
         if c.is_file():
             return c.resolve()

@@ -313,7 +313,8 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
                       overrides: Mapping[str, Any] | None = None, *,
                       run_config: str | Path | None = None, controller: str | Path | None = None,
                       env_overrides: Mapping[str, Any] | None = None) -> TrainConfig:
-    """Read ``configs/train/ALGO.yaml`` (or ``config_path``), check it, apply overrides.
+    """Read ``configs/train/ALGO.yaml`` (or ``config_path``: a path or a shipped train config's
+    name, :func:`~agents.paths.resolve_config`), check it, apply overrides.
 
     Args:
         algo: a key of :data:`ALGOS` (the YAML's ``algo`` must agree).
@@ -333,7 +334,8 @@ def load_train_config(algo: str, config_path: str | Path | None = None,
     """
     if algo not in ALGOS:
         raise ConfigError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
-    path = Path(config_path) if config_path is not None else DEFAULT_TRAIN_DIR / f"{algo}.yaml"
+    path = (resolve_config(config_path, "train", what="train config") if config_path is not None
+            else DEFAULT_TRAIN_DIR / f"{algo}.yaml")
     raw = load_yaml(path)
     for dotted, value in (overrides or {}).items():
         set_dotted(raw, dotted, value)
@@ -453,9 +455,12 @@ def _resolve(p: str | Path, base_dir: Path) -> Path:
     p = Path(p)
     if p.is_absolute():
         return p
-    for root in (base_dir, PROJECT_ROOT, Path.cwd()):
-        if (root / p).exists():
-            return (root / p).resolve()
+    candidates = [root / p for root in (base_dir, PROJECT_ROOT, Path.cwd())]
+    if p.parts[:1] == ("configs",):  # a shipped config: also found in a wheel (agents.configs)
+        candidates.append(CONFIG_DIR.joinpath(*p.parts[1:]))
+    for c in candidates:
+        if c.exists():
+            return c.resolve()
     return (base_dir / p).resolve()
 
 

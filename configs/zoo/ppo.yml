@@ -5,7 +5,9 @@
 # PPO settings (configs/train/ppo.yaml); they are a starting point, not tuned for these ids.
 #
 #   python -m rl_zoo3.train --algo ppo --env predef_env/QuantizedElectromechRL-v0 \
-#       --gym-packages predef_env --conf-file configs/zoo/ppo.yml -f logs/ --seed 0
+#       --gym-packages predef_env --conf-file agents.configs.zoo.ppo -f logs/ --seed 0
+#   (agents.configs.zoo.ppo: this file, from any directory; in a checkout the path
+#   configs/zoo/ppo.yml works too)
 #   python -m rl_zoo3.enjoy --algo ppo --env predef_env/QuantizedElectromechRL-v0 \
 #       --gym-packages predef_env -f logs/ --exp-id 0 -n 4000
 #   # rl_zoo3 2.9's record_video has no --gym-packages: import predef_env first
