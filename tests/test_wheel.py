@@ -206,8 +206,8 @@ def test_train_configs_by_nested_name_from_another_directory(tmp_path, monkeypat
     assert resolve_config(name, "train") == path.resolve()
     assert name in shipped_configs("train") and "ppo" in shipped_configs("train")
     cfg = load_train_config("ppo", name)
-    assert cfg["config_path"] == str(path.resolve()) and cfg["n_envs"] == 64
-    assert Path(cfg["run_config"]) == (CONFIG_DIR / "tasks" / "QuantizedElectromechRL-v0.yaml").resolve()
+    assert cfg.config_path == path.resolve() and cfg.n_envs == 64
+    assert cfg.run_config == (CONFIG_DIR / "tasks" / "QuantizedElectromechRL-v0.yaml").resolve()
     with pytest.raises(ConfigError, match=r"train config 'tuned/nope' not found.*tuned/ppo_"):
         load_train_config("ppo", "tuned/nope")
     with pytest.raises(ConfigError, match="not found"):  # nested names are per kind's folder
