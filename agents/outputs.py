@@ -166,9 +166,11 @@ def dumps_json(obj: Any, indent: int | None = 2) -> str:
 
 
 def write_json(obj: Any, path: str | os.PathLike, indent: int | None = 2) -> None:
-    """Write ``obj`` as strict JSON (``dumps_json``) to ``path``, creating its folder."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(dumps_json(obj, indent=indent) + "\n")
+    """Write ``obj`` as strict JSON (``dumps_json``) to ``path``, creating its folder; complete
+    or absent (:func:`agents.atomic.write_text`: a temporary name, then a rename)."""
+    from agents.atomic import write_text
+
+    write_text(path, dumps_json(obj, indent=indent) + "\n")
 
 
 def read_json(path: str | os.PathLike) -> Any:

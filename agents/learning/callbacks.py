@@ -31,6 +31,8 @@ from stable_baselines3.common.vec_env import (
     sync_envs_normalization,
 )
 
+from agents.atomic import save_model, save_vecnormalize, savez
+
 __all__ = ["BatchedEvalCallback", "ActorFreezeCallback", "SaveVecNormalizeOnBest", "ReportToTrial",
            "StopOnPlateau"]
 
@@ -70,8 +72,8 @@ class BatchedEvalCallback(EvalCallback):
             if self._is_success_buffer:
                 self.evaluations_successes.append(self._is_success_buffer)
                 kwargs = {"successes": self.evaluations_successes}
-            np.savez(self.log_path, timesteps=self.evaluations_timesteps,
-                     results=self.evaluations_results, ep_lengths=self.evaluations_length, **kwargs)
+            savez(self.log_path, timesteps=self.evaluations_timesteps,  # complete or absent
+                  results=self.evaluations_results, ep_lengths=self.evaluations_length, **kwargs)
         mean_reward, mean_length = float(np.mean(episode_rewards)), float(np.mean(episode_lengths))
         self.last_mean_reward = mean_reward
         if self.verbose >= 1:
@@ -88,7 +90,7 @@ class BatchedEvalCallback(EvalCallback):
             if self.verbose >= 1:
                 print("New best mean reward!")
             if self.best_model_save_path is not None:
-                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+                save_model(self.model, os.path.join(self.best_model_save_path, "best_model.zip"))
             self.best_mean_reward = mean_reward
             if self.callback_on_new_best is not None:
                 continue_training = self.callback_on_new_best.on_step()
@@ -211,7 +213,7 @@ class SaveVecNormalizeOnBest(BaseCallback):
     def _on_step(self) -> bool:
         vn = self.model.get_vec_normalize_env()
         if vn is not None:
-            vn.save(self.path)
+            save_vecnormalize(vn, self.path)
         return True
 
 

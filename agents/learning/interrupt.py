@@ -12,7 +12,8 @@ __all__ = ["save_interrupted"]
 def save_interrupted(model: Any, out: Path) -> Path:
     """Save ``model`` (and its VecNormalize statistics, replay buffer) as the newest checkpoint.
 
-    Named as CheckpointCallback names its files, so a resumed run starts from it.
+    Named as CheckpointCallback names its files, so a resumed run starts from it; written by
+    :func:`agents.learning.checkpoints.write_checkpoint` (each file under a temporary name).
 
     Args:
         model: the model being trained.
@@ -21,16 +22,6 @@ def save_interrupted(model: Any, out: Path) -> Path:
     Returns:
         The model file.
     """
-    from agents.learning.checkpoints import PREFIX
+    from agents.learning.checkpoints import write_checkpoint
 
-    folder = Path(out) / "checkpoints"
-    folder.mkdir(parents=True, exist_ok=True)
-    steps = int(model.num_timesteps)
-    path = folder / f"{PREFIX}_{steps}_steps.zip"
-    model.save(path)
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        vn.save(str(folder / f"{PREFIX}_vecnormalize_{steps}_steps.pkl"))
-    if getattr(model, "replay_buffer", None) is not None:
-        model.save_replay_buffer(folder / f"{PREFIX}_replay_buffer_{steps}_steps.pkl")
-    return path
+    return write_checkpoint(model, Path(out) / "checkpoints").model  # complete or absent

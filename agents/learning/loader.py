@@ -12,13 +12,13 @@ entries scaled (``normalize_obs=True``) while every agent trained on raw ones.
 from __future__ import annotations
 
 import functools
-import pickle
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents.atomic import check_zip, load_pickle
 from agents.learning.config import run_files
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
@@ -183,6 +183,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
     model_file, vn_file = run_files(path, which)
     if not model_file.is_file():
         raise ConfigError(f"no {model_file.name} in {path}")
+    check_zip(model_file)  # a truncated or corrupt file is named here, not deep in torch
     backend = resolved.get("backend", "sb3")
     if backend == "sb3":  # small networks, small batches: more threads only contend (as in training)
         import torch
@@ -195,8 +196,7 @@ def load_policy_dir(path: str | Path, env: Any = None, which: str = "final") -> 
         model = model()
     vecnormalize = None
     if vn_file.is_file():
-        with vn_file.open("rb") as fh:
-            vecnormalize = pickle.load(fh)  # a VecNormalize without its venv: stats only
+        vecnormalize = load_pickle(vn_file)  # a VecNormalize without its venv: stats only
     base_policy = None
     if resolved["residual_agent"]:
         run = RunConfig(env=resolved["run_config_resolved"]["env"],

@@ -80,6 +80,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from agents.atomic import save_model, save_vecnormalize
 from agents.learning.config import load_train_config
 from agents.learning.envs import feature_names, template_env
 from agents.learning.finetune import init_from_run
@@ -112,7 +113,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
           env_overrides: Mapping[str, Any] | None = None,
           overrides: Mapping[str, Any] | None = None, progress_bar: bool = True,
           verbose: int = 0, resume: bool = False, backend: str = "sb3",
-          callback_after_eval: Any = None, overwrite: bool = False) -> dict[str, Any]:
+          callback_after_eval: Any = None, overwrite: bool = False,
+          on_checkpoint: Any = None) -> dict[str, Any]:
     """Train one agent and save everything into ``out``; returns the train summary.
 
     Args:
@@ -138,6 +140,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
             trial's pruning report.
         overwrite: replace an ``out`` that already holds files (without it, and without
             ``resume``, such an ``out`` is refused before anything is built).
+        on_checkpoint: called with each complete :class:`~agents.learning.checkpoints.Checkpoint`
+            (e.g. a sweep uploading it to its artifact store).
 
     Every setting (train config keys, hyperparameters, ``timesteps`` >= 1, the run
     directory) is checked before training starts. ``model.zip`` and ``train_summary.json``
@@ -231,7 +235,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
                      callback_after_eval=callback_after_eval),
         PrunedCheckpointCallback(save_freq=max(cfg.checkpoint_freq // n_envs, 1),
                                  save_path=str(out / "checkpoints"), save_vecnormalize=True,
-                                 save_replay_buffer=True, keep=cfg.checkpoint_keep),
+                                 save_replay_buffer=True, keep=cfg.checkpoint_keep,
+                                 on_save=on_checkpoint),
     ]
     if ckpt is not None:
         restore_eval_log(callbacks[0], out, ckpt.steps)
@@ -254,8 +259,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
               file=sys.stderr, flush=True)
         raise
     wall = time.perf_counter() - t0
-    model.save(out / "model.zip")
-    venv.save(str(out / "vecnormalize.pkl"))
+    save_model(model, out / "model.zip")  # agents.atomic: complete or absent
+    save_vecnormalize(venv, out / "vecnormalize.pkl")
     summary = {"algo": algo, "residual": residual, "seed": seed, "timesteps": int(model.num_timesteps),
                "timesteps_requested": timesteps, "wall_clock_s": wall,
                "stopped_by": "plateau" if plateau is not None and plateau.stopped_at is not None
