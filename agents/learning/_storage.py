@@ -14,6 +14,11 @@ Storage (``--storage URL``):
   through SQLAlchemy 2 and psycopg 3; workers on any number of machines share the study.
   A bare ``postgresql://`` gets the psycopg dialect (SQLAlchemy's default would be psycopg2).
   Any other SQLAlchemy URL (``sqlite:///``, ``mysql+pymysql://``) is passed through.
+  The storage is wrapped in :class:`agents.learning._retry.RetryingStorage`: a worker rides
+  out a database restart or an outage up to ``outage_limit`` seconds (``--db-outage-limit``)
+  and then stops with :class:`~agents.learning._retry.StorageOutageError` (exit status 75).
+  Opening it is checked at once: a server that does not answer or refuses the password is
+  a ConfigError before anything runs.
 
 Each study stores what it was made for as the user attr ``predef`` (a mapping, e.g.
 ``{"command": "tune", "algo": "sac", ...}``); :func:`open_study` refuses a study whose
@@ -31,10 +36,20 @@ from typing import Any
 
 from predef_env.config import ConfigError
 
-__all__ = ["import_optuna", "normalise_url", "open_storage", "open_study", "LOCAL_STUDY_FILE"]
+__all__ = ["import_optuna", "normalise_url", "open_storage", "open_study", "LOCAL_STUDY_FILE",
+           "StorageOutageError", "DEFAULT_OUTAGE_LIMIT"]
 
 LOCAL_STUDY_FILE = "study.log"
 STUDY_ATTR = "predef"
+OUTAGE_EXIT = 75  # sysexits.h EX_TEMPFAIL: try again later
+DEFAULT_OUTAGE_LIMIT = 600.0  # s; maintenance restarts and fail-overs take seconds to minutes
+
+
+class StorageOutageError(ConnectionError):
+    """The study's database stayed unreachable for longer than the outage limit
+    (:class:`agents.learning._retry.RetryingStorage`); ``predef`` exits with 75."""
+
+    exit_status = OUTAGE_EXIT
 
 
 def import_optuna():
@@ -69,7 +84,7 @@ def _redact(url: str) -> str:
 
 
 def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: int | None = None,
-                 stale_trial_callback: Callable | None = None):
+                 stale_trial_callback: Callable | None = None, outage_limit: float | None = None):
     """The Optuna storage of ``--storage URL`` (None: the journal file ``local_path``).
 
     Args:
@@ -78,11 +93,15 @@ def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: in
         heartbeat_interval: seconds between heartbeats of a running trial (RDB storages only;
             a trial silent for 2 intervals is failed and ``stale_trial_callback`` runs on it).
         stale_trial_callback: e.g. ``RetryHeartbeatStaleTrialCallback()`` (re-queues the trial).
+        outage_limit: seconds a database outage is ridden out (RDB storages; default
+            :data:`agents.learning._retry.DEFAULT_OUTAGE_LIMIT`), > 0.
 
     Raises:
         ConfigError: the URL has no driver here, cannot be parsed, or the server does not answer.
     """
     optuna = import_optuna()
+    if outage_limit is not None and not outage_limit > 0:
+        raise ConfigError(f"--db-outage-limit must be > 0 s, got {outage_limit}")
     if url is None:
         from optuna.storages.journal import JournalFileBackend
 
@@ -102,7 +121,8 @@ def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: in
     try:
         for attempt in range(5):
             try:
-                return optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
+                rdb = optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
+                break
             except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError):
                 # workers starting together race to create Optuna's tables (unique violation on
                 # the catalogue); the loser finds them made when it tries again
@@ -114,7 +134,17 @@ def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: in
                           'pip install "predef-env[tune]" installs psycopg for postgresql://') from None
     except Exception as exc:  # sqlalchemy.exc.OperationalError / ArgumentError, ValueError
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if "password authentication failed" in str(exc) or "no password supplied" in str(exc):
+            raise ConfigError(f"--storage {_redact(url)}: the server refused the user name or "
+                              f"password ({first})") from None
         raise ConfigError(f"--storage {_redact(url)} is unreachable or invalid: {first}") from None
+    from agents.learning._retry import RetryingStorage
+
+    # get_storage adds Optuna's cache of finished trials, as optuna.load_study(url) would; the
+    # retries come no slower than the heartbeat, so a worker is back soon after the server
+    return RetryingStorage(optuna.storages.get_storage(rdb), where=_redact(url),
+                           outage_limit=DEFAULT_OUTAGE_LIMIT if outage_limit is None else outage_limit,
+                           max_delay=min(10.0, float(heartbeat_interval or 10)))
 
 
 def open_study(storage: Any, name: str, record: Mapping[str, Any], direction: str = "maximize",

@@ -15,7 +15,15 @@ heartbeat older than 3 intervals) is failed and re-queued by
 :class:`optuna.storages.RetryHeartbeatStaleTrialCallback`; so is a point whose training
 raised (including Ctrl-C), up to 3 retries. A re-run point resumes from its last checkpoint
 (``train(resume=True)``, :mod:`agents.learning.checkpoints`) when its run directory is on this
-machine.
+machine, or, with ``--artifacts DIR`` (:mod:`agents.learning._artifacts`), from the newest
+checkpoint its earlier worker uploaded, on any machine; a point whose run finished but whose
+result never reached the study (the worker lost, the database gone) is not trained again.
+``--fetch DEST`` downloads every finished point's run files from the artifact store.
+
+Faults (docs/reliability.md): the storage rides out a database restart or outage up to
+``--db-outage-limit`` seconds (:mod:`agents.learning._retry`), training goes on meanwhile,
+and past the limit the worker stops with exit status 75, its point resumable; a full disk
+stops it with exit status 74 (:mod:`agents.atomic`), its last checkpoint kept.
 
 Written per finished point: its run directory (``train`` files + ``sweep_point.json``, with
 the equivalent ``predef train`` command) and its row (trial user attr ``row``; the objective
@@ -37,22 +45,35 @@ from typing import Any
 
 import numpy as np
 
+from agents.learning._artifacts import (
+    CheckpointUploader,
+    fetch_checkpoint,
+    fetch_run,
+    open_artifact_store,
+    upload_run,
+)
 from agents.learning._queue import Heartbeat, claim, reap_stale
-from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, open_storage, open_study
+from agents.learning._storage import (
+    LOCAL_STUDY_FILE,
+    StorageOutageError,
+    import_optuna,
+    open_storage,
+    open_study,
+)
 from agents.learning.grid import BASES, Grid, GridPoint, load_grid
 from agents.outputs import write_json
 from agents.paths import PROJECT_ROOT, rel_path
 from predef_env.config import ConfigError
 
 # BASES, GridPoint and load_grid are re-exported: they were public here before agents.learning.grid
-__all__ = ["BASES", "GridPoint", "load_grid", "sweep", "sweep_status"]
+__all__ = ["BASES", "GridPoint", "load_grid", "sweep", "sweep_status", "fetch"]
 
 MAX_RETRY = 3
 POINT_PARAM = "point"
 
 
 # --- study ------------------------------------------------------------------------------------
-def _open(grid: Grid, storage: str | None, create: bool):
+def _open(grid: Grid, storage: str | None, create: bool, outage_limit: float | None = None):
     """(study, storage) of the grid; the creating worker queues every point once."""
     optuna = import_optuna()
     retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)
@@ -60,7 +81,7 @@ def _open(grid: Grid, storage: str | None, create: bool):
         if not (grid.out / LOCAL_STUDY_FILE).is_file() and not create:
             raise ConfigError(f"no sweep in {grid.out} yet (run predef sweep --grid {grid.path})")
         grid.out.mkdir(parents=True, exist_ok=True)
-    store = open_storage(storage, grid.out / LOCAL_STUDY_FILE, grid.heartbeat, retry)
+    store = open_storage(storage, grid.out / LOCAL_STUDY_FILE, grid.heartbeat, retry, outage_limit)
     record = {"command": "sweep", "grid": grid.digest, "n_points": len(grid.points)}
     study, created = open_study(store, grid.study, record, create=create)
     if created:
@@ -92,7 +113,8 @@ def queue_rank(grid: Grid):
 
 # --- running -------------------------------------------------------------------------------------
 def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,
-          max_points: int | None = None, wait: bool = False) -> dict[str, Any]:
+          max_points: int | None = None, wait: bool = False, artifacts: str | Path | None = None,
+          db_outage_limit: float | None = None) -> dict[str, Any]:
     """Run points of the grid until none is left (or ``max_points`` ran); returns the status.
 
     Args:
@@ -101,13 +123,22 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
         out: replaces the grid's ``out``.
         max_points: stop after this many points in this worker.
         wait: while other workers' points run, keep polling (to re-run one whose worker dies).
+        artifacts: the study's artifact store, a folder all workers share or ``s3://BUCKET``
+            (:mod:`agents.learning._artifacts`); None: run files stay on the worker's machine.
+        db_outage_limit: seconds a database outage is ridden out (URL storages; default
+            :data:`agents.learning._retry.DEFAULT_OUTAGE_LIMIT`).
+
+    Raises:
+        ConfigError: a bad grid, an unwritable artifact folder, a storage that does not
+            answer or refuses the password, a study made for another grid (before training).
+        StorageOutageError: the database stayed away longer than ``db_outage_limit``.
+        DiskFullError: the disk filled up (the point's last complete checkpoint is kept).
     """
     from optuna.trial import TrialState
 
-    from agents.learning.training import train
-
     grid = load_grid(grid_path, out)
-    study, _, retry = _open(grid, storage, create=True)
+    store = open_artifact_store(artifacts) if artifacts is not None else None
+    study, _, retry = _open(grid, storage, create=True, outage_limit=db_outage_limit)
     points = {p.key: p for p in grid.points}
     grid_order = queue_rank(grid)
     done = 0
@@ -126,22 +157,26 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
             study.tell(trial, state=TrialState.FAIL)  # a duplicate queue entry: the point is done
             continue
         point, run_dir = points[key], grid.out / key
+        heartbeat = Heartbeat(study, trial._trial_id, grid.heartbeat)
         try:
-            with Heartbeat(study, trial._trial_id, grid.heartbeat):
-                summary = train(point.algo, residual=point.residual, config_path=point.config,
-                                timesteps=point.timesteps, seed=point.seed, out=run_dir,
-                                run_config=PROJECT_ROOT / point.run_config,
-                                controller=PROJECT_ROOT / point.controller if point.controller else None,
-                                env_overrides=point.env, overrides=point.overrides,
-                                progress_bar=False, resume=True)
-        except BaseException as exc:
-            trial.set_user_attr("error", f"{type(exc).__name__}: {exc}"[:500])
-            study.tell(trial, state=TrialState.FAIL)
-            retry(study, study._storage.get_trial(trial._trial_id))
+            with heartbeat:
+                summary = _run_point(study, trial, point, run_dir, store)
+            row = _row(point, summary, run_dir, trial.number)
+            write_json({"point": dataclasses.asdict(point), "row": row,
+                        "train_command": shlex.join(point.train_command(run_dir))},
+                       run_dir / "sweep_point.json")
+            if store is not None:
+                upload_run(study, trial._trial_id, store, run_dir)
+        except StorageOutageError:
+            raise  # nothing reaches the study now; the point is re-queued as stale later
+        except KeyboardInterrupt:
+            if heartbeat.lost is not None:  # the heartbeat met an outage over the limit
+                raise heartbeat.lost from None
+            _failed(study, trial, retry, "KeyboardInterrupt")
             raise
-        row = _row(point, summary, run_dir, trial.number)
-        write_json({"point": dataclasses.asdict(point), "row": row,
-                    "train_command": shlex.join(point.train_command(run_dir))}, run_dir / "sweep_point.json")
+        except BaseException as exc:
+            _failed(study, trial, retry, f"{type(exc).__name__}: {exc}")
+            raise
         trial.set_user_attr("row", row)
         study.tell(trial, row["last_eval_return"])
         write_results(study, grid.out / "results.csv")
@@ -149,6 +184,57 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
     status = sweep_status(grid_path, storage, out, study=study)
     write_results(study, grid.out / "results.csv")
     return status
+
+
+def _run_point(study: Any, trial: Any, point: GridPoint, run_dir: Path, store: Any) -> dict[str, Any]:
+    """Train ``point`` into ``run_dir`` (resuming), or take the run that already finished.
+
+    Finished: ``run_dir/train_summary.json`` (written last by ``train``) for this point, or,
+    with an artifact store, the run files an earlier attempt of the point uploaded. Else the
+    newest checkpoint is the local one or the uploaded one, whichever is newer.
+    """
+    from agents.learning.training import train
+
+    summary = _finished_run(point, run_dir)
+    attrs = study._storage.get_trial_user_attrs(trial._trial_id)
+    if summary is None and store is not None and fetch_run(attrs, store, run_dir) is not None:
+        summary = _finished_run(point, run_dir)
+    if summary is not None:
+        return summary
+    if store is not None:
+        fetch_checkpoint(attrs, store, run_dir)
+    kwargs = dict(residual=point.residual, config_path=point.config, timesteps=point.timesteps,
+                  seed=point.seed, out=run_dir, run_config=PROJECT_ROOT / point.run_config,
+                  controller=PROJECT_ROOT / point.controller if point.controller else None,
+                  env_overrides=point.env, overrides=point.overrides, progress_bar=False, resume=True)
+    if store is None:
+        return train(point.algo, **kwargs)
+    with CheckpointUploader(study, trial._trial_id, store, run_dir) as uploader:
+        summary = train(point.algo, on_checkpoint=uploader.add, **kwargs)
+        uploader.finish()  # the last checkpoint too, before the point is told finished
+    return summary
+
+
+def _finished_run(point: GridPoint, run_dir: Path) -> dict[str, Any] | None:
+    """The train summary of a complete run of ``point`` in ``run_dir`` (None if there is none)."""
+    from agents.outputs import read_json
+
+    try:
+        summary = read_json(run_dir / "train_summary.json")
+    except (OSError, ValueError):
+        return None
+    same = (summary.get("algo"), summary.get("seed"), summary.get("timesteps_requested"),
+            summary.get("residual")) == (point.algo, point.seed, point.timesteps, point.residual)
+    return summary if same and (run_dir / "model.zip").is_file() else None
+
+
+def _failed(study: Any, trial: Any, retry: Any, error: str) -> None:
+    """Mark the point's attempt failed and re-queue it (Optuna's retry callback)."""
+    from optuna.trial import TrialState
+
+    trial.set_user_attr("error", error[:500])
+    study.tell(trial, state=TrialState.FAIL)
+    retry(study, study._storage.get_trial(trial._trial_id))
 
 
 def _finished_elsewhere(study: Any, key: str, number: int) -> bool:
@@ -199,6 +285,37 @@ def write_results(study: Any, path: Path) -> list[dict[str, Any]]:
             w.writerows(table)
         tmp.replace(path)
     return table
+
+
+def fetch(grid_path: str | Path, dest: str | Path, artifacts: str | Path, storage: str | None = None,
+          out: str | Path | None = None) -> dict[str, Any]:
+    """Download every finished point's run files from the artifact store into ``dest``.
+
+    ``dest/<point>/`` gets the files the point's worker uploaded (models, VecNormalize
+    statistics, evaluations, summaries: :func:`agents.learning._artifacts.run_file_names`)
+    and ``dest/results.csv`` the results table; an existing ``dest`` is updated.
+
+    Returns:
+        ``{"dest", "fetched": [point, ...], "not_uploaded": [point, ...]}`` (points that
+        finished on a worker without ``--artifacts``).
+    """
+    from optuna.trial import TrialState
+
+    from agents.outputs import check_run_dir
+
+    grid = load_grid(grid_path, out)
+    dest = check_run_dir(dest, overwrite=True, what="--fetch")
+    store = open_artifact_store(artifacts)
+    study, _, _ = _open(grid, storage, create=False)
+    first: dict[str, Any] = {}
+    for t in sorted(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)), key=lambda t: t.number):
+        if t.user_attrs.get("row") is not None:
+            first.setdefault(t.params[POINT_PARAM], t)
+    fetched, missing = [], []
+    for key in sorted(first):
+        (fetched if fetch_run(first[key].user_attrs, store, dest / key) is not None else missing).append(key)
+    write_results(study, dest / "results.csv")
+    return {"dest": str(dest), "fetched": fetched, "not_uploaded": missing}
 
 
 def sweep_status(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,

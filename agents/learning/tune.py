@@ -100,7 +100,8 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
          config_path: str | Path | None = None, controller: str | Path | None = None,
          overrides: Mapping[str, Any] | None = None, n_evaluations: int = 5, seed: int = 0,
          sampler: str = "tpe", pruner: str = "median", config_out: str | Path | None = None,
-         callbacks: list[Callable] | None = None) -> dict[str, Any]:
+         callbacks: list[Callable] | None = None,
+         db_outage_limit: float | None = None) -> dict[str, Any]:
     """Run ``trials`` trials of the study ``study`` in this process; returns the best so far.
 
     Args:
@@ -118,6 +119,8 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
         sampler, pruner: keys of :data:`SAMPLERS` / :data:`PRUNERS`.
         config_out: the tuned train config (default ``out /`` :func:`tuned_config_name`).
         callbacks: extra Optuna ``(study, trial)`` callbacks.
+        db_outage_limit: seconds a database outage of ``storage`` is ridden out before
+            StorageOutageError (exit status 75; default 600 s; docs/reliability.md).
 
     Returns:
         ``{"study", "n_trials", "best_trial", "best_value", "best_params", "config"}``.
@@ -143,7 +146,7 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
               "timesteps": timesteps, "config": rel_path(cfg.config_path),
               "controller": rel_path(controller) if controller else None}
     if storage is not None:  # remote: check it before anything is written here
-        store = open_storage(storage, out / LOCAL_STUDY_FILE)
+        store = open_storage(storage, out / LOCAL_STUDY_FILE, outage_limit=db_outage_limit)
         the_study, _ = open_study(store, study, record, sampler=SAMPLERS[sampler](seed),
                                   pruner=PRUNERS[pruner](n_evaluations))
         out.mkdir(parents=True, exist_ok=True)

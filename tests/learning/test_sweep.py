@@ -151,6 +151,7 @@ def test_two_workers_on_postgres_run_each_point_once(tmp_path, postgres_url):
 
 
 def test_latest_checkpoint_skips_one_a_killed_writer_left_incomplete(tmp_path):
+    import pickle
     import zipfile
 
     from agents.learning.checkpoints import latest_checkpoint
@@ -161,7 +162,7 @@ def test_latest_checkpoint_skips_one_a_killed_writer_left_incomplete(tmp_path):
         with zipfile.ZipFile(ck / f"rl_model_{steps}_steps.zip", "w") as zf:
             zf.writestr("data", "{}")
         if steps != 300:  # 300: killed before its VecNormalize was written
-            (ck / f"rl_model_vecnormalize_{steps}_steps.pkl").write_bytes(b"x")
+            (ck / f"rl_model_vecnormalize_{steps}_steps.pkl").write_bytes(pickle.dumps({}))
     (ck / "rl_model_200_steps.zip").write_bytes((ck / "rl_model_200_steps.zip").read_bytes()[:10])
     found = latest_checkpoint(tmp_path)
     assert found.steps == 100 and found.vecnormalize.name == "rl_model_vecnormalize_100_steps.pkl"
