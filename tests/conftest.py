@@ -61,37 +61,79 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="session")
-def postgres_url():
+class PostgresServer:
     """A PostgreSQL 15 server in a temporary directory on 127.0.0.1 (a free port), with the
-    database ``predef``: yields ``postgresql+psycopg://postgres@127.0.0.1:PORT/predef`` and stops
-    the server after the session. Run as the ``postgres`` user when the tests run as root
-    (initdb refuses root); the data directory is owned by that user."""
-    if not (PG_BIN / "initdb").is_file():
-        pytest.skip(f"PostgreSQL 15 binaries not found in {PG_BIN}")
-    as_root = os.geteuid() == 0
-    tmp = Path(tempfile.mkdtemp(prefix="predef-pg-", dir="/tmp"))
-    data, log, port = tmp / "data", tmp / "server.log", _free_port()
-    if as_root:
-        import pwd
+    database ``predef``; :meth:`stop`, :meth:`start` and :meth:`restart` inject outages.
 
-        pw = pwd.getpwnam("postgres")
-        os.chown(tmp, pw.pw_uid, pw.pw_gid)
+    Run as the ``postgres`` user when the tests run as root (initdb refuses root); the data
+    directory is owned by that user. ``password``: TCP logins need it (scram-sha-256), else
+    any login is trusted. Call :func:`pytest.skip` where the binaries are missing.
+    """
 
-    def run(*cmd: str) -> None:
+    def __init__(self, password: str | None = None):
+        if not (PG_BIN / "initdb").is_file():
+            pytest.skip(f"PostgreSQL 15 binaries not found in {PG_BIN}")
+        self.as_root = os.geteuid() == 0
+        self.tmp = Path(tempfile.mkdtemp(prefix="predef-pg-", dir="/tmp"))
+        self.data, self.log, self.port = self.tmp / "data", self.tmp / "server.log", _free_port()
+        self.password = password
+        if self.as_root:
+            import pwd
+
+            pw = pwd.getpwnam("postgres")
+            os.chown(self.tmp, pw.pw_uid, pw.pw_gid)
+        auth = ["--auth=trust"]
+        if password is not None:
+            (self.tmp / "pw").write_text(password + "\n")
+            if self.as_root:
+                os.chown(self.tmp / "pw", pw.pw_uid, pw.pw_gid)
+            auth = ["--auth-local=trust", "--auth-host=scram-sha-256", f"--pwfile={self.tmp / 'pw'}"]
+        self._run(str(PG_BIN / "initdb"), "-D", str(self.data), "-U", "postgres", *auth, "-E", "UTF8")
+        self.start()
+        try:
+            self._run(str(PG_BIN / "createdb"), "-h", str(self.tmp), "-p", str(self.port), "-U",
+                      "postgres", "predef")
+        except BaseException:
+            self.close()
+            raise
+
+    def url(self, password: str | None = None) -> str:
+        """``postgresql+psycopg://postgres[:PASSWORD]@127.0.0.1:PORT/predef`` (default: the
+        server's password)."""
+        pw = self.password if password is None else password
+        return f"postgresql+psycopg://postgres{':' + pw if pw else ''}@127.0.0.1:{self.port}/predef"
+
+    def _run(self, *cmd: str) -> None:
         line = " ".join(str(c) for c in cmd)
-        full = ["runuser", "-u", "postgres", "--", *cmd] if as_root else list(cmd)
+        full = ["runuser", "-u", "postgres", "--", *cmd] if self.as_root else list(cmd)
         res = subprocess.run(full, capture_output=True, text=True, timeout=120)
         if res.returncode != 0:
             raise RuntimeError(f"{line} failed ({res.returncode}): {res.stdout}{res.stderr}")
 
-    run(str(PG_BIN / "initdb"), "-D", str(data), "-U", "postgres", "--auth=trust", "-E", "UTF8")
-    run(str(PG_BIN / "pg_ctl"), "-D", str(data), "-l", str(log), "-w", "-t", "60", "-o",
-        f"-h 127.0.0.1 -p {port} -k {tmp} -c fsync=off -c max_connections=100", "start")
-    try:
-        run(str(PG_BIN / "createdb"), "-h", "127.0.0.1", "-p", str(port), "-U", "postgres", "predef")
-        yield f"postgresql+psycopg://postgres@127.0.0.1:{port}/predef"
-    finally:
+    def start(self) -> None:
+        self._run(str(PG_BIN / "pg_ctl"), "-D", str(self.data), "-l", str(self.log), "-w", "-t", "60",
+                  "-o", f"-h 127.0.0.1 -p {self.port} -k {self.tmp} -c fsync=off -c max_connections=100",
+                  "start")
+
+    def stop(self) -> None:
+        self._run(str(PG_BIN / "pg_ctl"), "-D", str(self.data), "-m", "fast", "-w", "stop")
+
+    def restart(self) -> None:
+        self._run(str(PG_BIN / "pg_ctl"), "-D", str(self.data), "-l", str(self.log), "-m", "fast",
+                  "-w", "-t", "60", "restart")
+
+    def close(self) -> None:
         with contextlib.suppress(Exception):
-            run(str(PG_BIN / "pg_ctl"), "-D", str(data), "-m", "fast", "-w", "stop")
-        shutil.rmtree(tmp, ignore_errors=True)
+            self.stop()
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def postgres_url():
+    """A :class:`PostgresServer` for the session: yields
+    ``postgresql+psycopg://postgres@127.0.0.1:PORT/predef`` and stops it after the session."""
+    server = PostgresServer()
+    try:
+        yield server.url()
+    finally:
+        server.close()

@@ -22,6 +22,10 @@ Conventions every subcommand gets from :func:`build_parser` and :func:`main`:
 * Every command takes ``--quiet``: no progress bars (bars are also off when stderr is not a
   terminal; :mod:`agents.progress`).
 * Ctrl-C ends with exit 130 and leaves no partial run directory.
+* Faults that end a run (docs/reliability.md) are one line too, with their own status: a
+  full disk 74 (``EX_IOERR``; :class:`agents.atomic.DiskFullError` or any ENOSPC), a
+  database outage past ``--db-outage-limit`` 75 (``EX_TEMPFAIL``; an exception's
+  ``exit_status``).
 """
 
 from __future__ import annotations
@@ -57,6 +61,15 @@ def add_out(p: argparse.ArgumentParser, required: bool = True,
     p.add_argument("--overwrite", action="store_true",
                    help="replace --out if it already holds files (only once the run completes)")
     p.set_defaults(_run_dir="out")
+
+
+def add_db_outage_limit(p: argparse.ArgumentParser) -> None:
+    """``--db-outage-limit SECONDS`` of the commands that work on a shared study (tune, sweep)."""
+    from agents.cli.arguments import positive_float
+
+    p.add_argument("--db-outage-limit", type=positive_float, default=None, metavar="SECONDS",
+                   help="with --storage URL: ride out a database outage this long (default 600), "
+                        "then stop with exit status 75, the point or trial resumable")
 
 
 def add_config_and_out(p: argparse.ArgumentParser) -> None:
@@ -231,6 +244,24 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; no partial results were kept", file=sys.stderr)
         return 130
+    except Exception as exc:  # a full disk (74), a database outage past its limit (75)
+        status = _fault_status(exc)
+        if status is None:
+            raise
+        said = _one_line(exc)
+        print(f"{prog}: error: {said if said.startswith('disk full') or status != 74 else 'disk full: ' + said}",
+              file=sys.stderr)
+        return status
+
+
+def _fault_status(exc: BaseException) -> int | None:
+    """The exit status of a fault that ends a run with one line (docs/reliability.md), or None."""
+    from agents.atomic import DISK_FULL_EXIT, is_disk_full
+
+    status = getattr(exc, "exit_status", None)
+    if isinstance(status, int):
+        return status
+    return DISK_FULL_EXIT if is_disk_full(exc) else None
 
 
 def _one_line(exc: BaseException) -> str:

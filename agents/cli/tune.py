@@ -6,7 +6,7 @@ import argparse
 import shlex
 import sys
 
-from agents.cli._base import command, parse_kv
+from agents.cli._base import add_db_outage_limit, command, parse_kv
 from agents.learning.config import ALGOS
 from agents.learning.tune import PRUNERS, SAMPLERS, TASK_RUN_CONFIGS, tune
 from agents.outputs import dumps_json
@@ -35,6 +35,7 @@ def _add_tune(p: argparse.ArgumentParser) -> None:
                    help="where to write the tuned train config (default: inside --out, named "
                         "ALGO[_residual[_BASE]]_TASK.yaml); nothing is written into the installed "
                         "package's configs")
+    add_db_outage_limit(p)
 
 
 @command("tune", "tune PPO/SAC/TD3 hyperparameters with Optuna (local file or shared PostgreSQL study)")(
@@ -45,7 +46,8 @@ def _run_tune(args: argparse.Namespace) -> int:
                    env_id=args.env, storage=args.storage, config_path=args.config,
                    controller=args.controller, overrides=parse_kv(args.set, "--set"),
                    n_evaluations=args.n_evaluations, seed=args.seed, sampler=args.sampler,
-                   pruner=args.pruner, config_out=args.config_out)
+                   pruner=args.pruner, config_out=args.config_out,
+                   db_outage_limit=args.db_outage_limit)
     summary["command"] = shlex.join(["predef", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else None
     print(dumps_json(summary))
     return 0

@@ -41,7 +41,8 @@ from agents.atomic import (
 )
 
 __all__ = ["Checkpoint", "latest_checkpoint", "prune_checkpoints", "PrunedCheckpointCallback",
-           "resume_model", "restore_eval_log", "write_checkpoint", "checkpoint_files"]
+           "resume_model", "restore_eval_log", "write_checkpoint", "checkpoint_files",
+           "continue_schedules"]
 
 log = logging.getLogger(__name__)
 
@@ -237,3 +238,16 @@ def restore_eval_log(eval_callback: Any, run_dir: str | Path, upto: int) -> None
     eval_callback.evaluations_length = [list(r) for r in d["ep_lengths"][keep]]
     if eval_callback.evaluations_results:
         eval_callback.best_mean_reward = float(max(np.mean(r) for r in eval_callback.evaluations_results))
+
+
+def continue_schedules(callbacks: Any, steps: int, n_envs: int) -> None:
+    """Start each callback's call count where an uninterrupted run would be at ``steps``.
+
+    SB3's EvalCallback and CheckpointCallback act every ``freq`` calls of their own counter
+    (one call per vector step), which a new ``learn`` starts at 0: a run resumed at step S
+    would evaluate at S + freq, S + 2 freq, ... and, when S + freq lies past the budget, end
+    with no final evaluation. With the counter at ``steps // n_envs`` they act at the step
+    counts the uninterrupted run acts at.
+    """
+    for cb in callbacks:
+        cb.n_calls = int(steps) // int(n_envs)

@@ -160,6 +160,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     )
     from agents.learning.checkpoints import (
         PrunedCheckpointCallback,
+        continue_schedules,
         latest_checkpoint,
         restore_eval_log,
         resume_model,
@@ -240,6 +241,7 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     ]
     if ckpt is not None:
         restore_eval_log(callbacks[0], out, ckpt.steps)
+        continue_schedules(callbacks, ckpt.steps, n_envs)  # evaluations at the same step counts
     warmup = cfg.residual.warmup_steps if residual else 0
     if warmup > 0:
         callbacks.append(ActorFreezeCallback(warmup))

@@ -1,0 +1,161 @@
+"""A database that goes away (docs/reliability.md), on a real PostgreSQL 15 server of this
+module's own (stopped and started by the tests; password logins):
+
+* two workers on a three-point grid ride out a ``pg_ctl restart`` and an outage in the middle of it:
+  every point finishes once, no attempt fails, nothing is trained twice;
+* past ``--db-outage-limit`` a worker stops with one line and exit status 75, its point
+  resumable: the next worker resumes it from the checkpoint saved when it stopped;
+* a wrong password is refused before anything is trained (one line, exit 2).
+
+The outage lasts ``PREDEF_FAULTS_OUTAGE_S`` seconds (default 6, longer than the grid's
+3-heartbeat staleness window, so that it tests the reaper's hold-off); the docs give the
+figures measured by hand for 60 s.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from agents.cli import main
+from agents.learning.sweep import sweep, sweep_status
+from tests.conftest import ROOT, PostgresServer
+
+pytestmark = pytest.mark.slow
+
+PREDEF = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))"]
+OUTAGE_S = float(os.environ.get("PREDEF_FAULTS_OUTAGE_S", "6"))
+TINY = {"eval_env_overrides": {"t_final": 1.0}, "eval.n_episodes": 1, "n_envs": 2,
+        "hyperparams.n_steps": 64, "hyperparams.batch_size": 32, "hyperparams.n_epochs": 1,
+        "hyperparams.policy_kwargs.net_arch": {"pi": [8], "vf": [8]}}
+
+
+@pytest.fixture(scope="module")
+def server():
+    pg = PostgresServer(password="predef-faults")
+    try:
+        yield pg
+    finally:
+        pg.close()
+
+
+def _grid(tmp_path, name, seeds, timesteps, checkpoint_freq):
+    grid = {"study": name, "out": str(tmp_path / "out"), "heartbeat": 1,
+            "env": {"t_final": 1.0, "predefined_time": 0.5},
+            "set": {**TINY, "eval.freq": timesteps, "checkpoint_freq": checkpoint_freq},
+            "blocks": [{"algo": "ppo", "task": "configs/dawson1994.yaml", "base": ["none"],
+                        "timesteps": timesteps, "seed": list(seeds)}]}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(grid))
+    return path
+
+
+def _worker(path, url, *extra):
+    return subprocess.Popen([*PREDEF, "sweep", "--grid", str(path), "--storage", url, *extra], cwd=ROOT,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait(what, condition, procs, timeout=240):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if condition():
+            return
+        for p in procs:
+            assert p.poll() is None, f"a worker ended before {what}: {p.communicate()}"
+        time.sleep(0.2)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+class _Watch:
+    """(done, running) points of a study, read through one retrying storage (a fresh storage per
+    poll would open a connection pool each time)."""
+
+    def __init__(self, url, tmp_path, name):
+        from agents.learning._storage import open_storage
+
+        self.storage, self.name, self.study = open_storage(url, tmp_path / "unused.log", outage_limit=120), name, None
+
+    def __call__(self):
+        import optuna
+
+        if self.study is None:
+            try:
+                self.study = optuna.load_study(study_name=self.name, storage=self.storage)
+            except KeyError:  # not made yet
+                return 0, 0
+        states = [t.state for t in self.study.get_trials(deepcopy=False)]
+        return states.count(optuna.trial.TrialState.COMPLETE), states.count(optuna.trial.TrialState.RUNNING)
+
+
+def test_workers_ride_out_a_restart_and_an_outage(tmp_path, server):
+    url = server.url()
+    path = _grid(tmp_path, "outage", seeds=range(3), timesteps=512, checkpoint_freq=128)
+    procs = [_worker(path, url), _worker(path, url, "--wait")]
+    states = _Watch(url, tmp_path, "outage")
+    try:
+        _wait("two points training", lambda: states()[1] == 2, procs)
+        t = time.time()
+        server.restart()
+        restart_s = time.time() - t
+        _wait("a point finished and two training", lambda: states()[0] >= 1 and states()[1] == 2, procs)
+        server.stop()
+        time.sleep(OUTAGE_S)  # the workers train on meanwhile
+        server.start()
+        outs = [p.communicate(timeout=300) for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    assert [p.returncode for p in procs] == [0, 0], outs
+    logs = "".join(err for _, err in outs)
+    assert "unreachable" in logs and "back after" in logs, logs
+    st = sweep_status(path, storage=url)
+    assert (st["done"], st["running"], st["left"], st["failed_attempts"]) == (3, 0, 0, 0), st
+    with (tmp_path / "out" / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted(r["point"] for r in rows) == [f"dawson1994/ppo_s{s}" for s in range(3)]
+    assert all(r["resumed_from_steps"] == "" and int(r["timesteps"]) == 512 for r in rows), rows
+    print(f"restart took {restart_s:.1f} s; outage {OUTAGE_S:g} s; outages seen by the workers: "
+          + "; ".join(line for line in logs.splitlines() if "back after" in line))
+
+
+def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_path, server):
+    url = server.url()
+    path = _grid(tmp_path, "limit", seeds=(0,), timesteps=1024, checkpoint_freq=128)
+    ckpts = tmp_path / "out" / "dawson1994" / "ppo_s0" / "checkpoints"
+    proc = _worker(path, url, "--db-outage-limit", "2")
+    try:
+        _wait("a checkpoint", lambda: any(ckpts.glob("rl_model_*_steps.zip")), [proc])
+        server.stop()
+        t = time.time()
+        _, err = proc.communicate(timeout=120)
+        stopped_s = time.time() - t
+    finally:
+        proc.kill()
+        server.start()
+    assert proc.returncode == 75, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("predef sweep: error: the study's database") and "--db-outage-limit 2" in last, err
+    saved = max(int(f.name.split("_")[2]) for f in ckpts.glob("rl_model_*_steps.zip"))
+    status = sweep(path, storage=url)  # the next worker: the point is re-queued (its worker is gone)
+    assert (status["done"], status["left"], status["failed_attempts"]) == (1, 0, 1)
+    with (tmp_path / "out" / "results.csv").open() as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert int(row["resumed_from_steps"]) == saved and int(row["timesteps"]) == 1024
+    print(f"worker stopped {stopped_s:.1f} s after the server; resumed from {saved} env steps "
+          "(the step it stopped at: none redone)")
+
+
+def test_a_wrong_password_is_refused_before_training(tmp_path, server, capsys):
+    path = _grid(tmp_path, "password", seeds=(0,), timesteps=128, checkpoint_freq=128)
+    assert main(["sweep", "--grid", str(path), "--storage", server.url("wrong")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "refused the user name or password" in err, err
+    assert "wrong" not in err  # the password is not echoed
+    assert not (tmp_path / "out").exists()
