@@ -98,7 +98,8 @@ class CheckpointUploader:
     Use as a context manager around the training; pass :meth:`add` as ``train(on_checkpoint=)``.
     :meth:`add` hard-links the checkpoint's files into ``RUN/.upload/`` at once (pruning
     cannot remove them before they are copied; a copy where links are not possible), the
-    thread copies them into the store and then records the trial's ``checkpoint`` attr.
+    thread copies them into the store and then records the trial's ``checkpoint`` attr; a
+    checkpoint superseded while it waited (the database away) is dropped unsent.
     :meth:`finish` uploads the newest local checkpoint if it is not yet and waits for the queue.
     A database outage that outlasts the limit stops the thread (logged); training goes on.
 
@@ -115,6 +116,7 @@ class CheckpointUploader:
         current = self.storage.get_trial_user_attrs(trial_id).get(CHECKPOINT_ATTR) or {}
         self.uploaded: list[dict[str, Any]] = [current] if current else []  # newest last
         self.queue: queue.Queue = queue.Queue()
+        self.queued = -1  # env steps of the newest checkpoint queued
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._run, daemon=True, name="checkpoint-upload")
 
@@ -142,6 +144,7 @@ class CheckpointUploader:
             except OSError:
                 shutil.copy2(f, dest)
             staged.append(dest)
+        self.queued = max(self.queued, int(ckpt.steps))
         self.queue.put((ckpt.steps, staged))
 
     def _run(self) -> None:
@@ -150,7 +153,7 @@ class CheckpointUploader:
             try:
                 if item is None:
                     return
-                if self.error is None:
+                if self.error is None and item[0] >= self.queued:  # older ones: superseded
                     self._upload(*item)
             except BaseException as exc:  # noqa: BLE001 - reported by finish(); training goes on
                 self.error = exc
