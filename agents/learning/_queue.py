@@ -95,7 +95,7 @@ class Heartbeat:
     def _run(self) -> None:
         import _thread
 
-        from agents.learning._storage import StorageOutageError
+        from agents.learning._retry import StorageOutageError
 
         while True:
             try:

@@ -44,12 +44,20 @@ from optuna.exceptions import StorageInternalError, UpdateFinishedTrialError
 from optuna.storages import BaseStorage
 from optuna.storages._heartbeat import BaseHeartbeat
 
-from agents.learning._storage import DEFAULT_OUTAGE_LIMIT, OUTAGE_EXIT, StorageOutageError
-
 __all__ = ["RetryingStorage", "StorageOutageError", "is_connection_error", "OUTAGE_EXIT",
            "DEFAULT_OUTAGE_LIMIT"]
 
 log = logging.getLogger("agents.learning.storage")
+
+OUTAGE_EXIT = 75  # sysexits.h EX_TEMPFAIL: try again later
+DEFAULT_OUTAGE_LIMIT = 600.0  # s; maintenance restarts and fail-overs take seconds to minutes
+
+
+class StorageOutageError(ConnectionError):
+    """The study's database stayed unreachable for longer than the outage limit; ``predef``
+    exits with 75 (its ``exit_status``)."""
+
+    exit_status = OUTAGE_EXIT
 
 
 

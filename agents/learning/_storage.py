@@ -36,20 +36,10 @@ from typing import Any
 
 from predef_env.config import ConfigError
 
-__all__ = ["import_optuna", "normalise_url", "open_storage", "open_study", "LOCAL_STUDY_FILE",
-           "StorageOutageError", "DEFAULT_OUTAGE_LIMIT"]
+__all__ = ["import_optuna", "normalise_url", "open_storage", "open_study", "LOCAL_STUDY_FILE"]
 
 LOCAL_STUDY_FILE = "study.log"
 STUDY_ATTR = "predef"
-OUTAGE_EXIT = 75  # sysexits.h EX_TEMPFAIL: try again later
-DEFAULT_OUTAGE_LIMIT = 600.0  # s; maintenance restarts and fail-overs take seconds to minutes
-
-
-class StorageOutageError(ConnectionError):
-    """The study's database stayed unreachable for longer than the outage limit
-    (:class:`agents.learning._retry.RetryingStorage`); ``predef`` exits with 75."""
-
-    exit_status = OUTAGE_EXIT
 
 
 def import_optuna():
@@ -138,7 +128,7 @@ def open_storage(url: str | None, local_path: str | Path, heartbeat_interval: in
             raise ConfigError(f"--storage {_redact(url)}: the server refused the user name or "
                               f"password ({first})") from None
         raise ConfigError(f"--storage {_redact(url)} is unreachable or invalid: {first}") from None
-    from agents.learning._retry import RetryingStorage
+    from agents.learning._retry import DEFAULT_OUTAGE_LIMIT, RetryingStorage
 
     # get_storage adds Optuna's cache of finished trials, as optuna.load_study(url) would; the
     # retries come no slower than the heartbeat, so a worker is back soon after the server

@@ -53,13 +53,7 @@ from agents.learning._artifacts import (
     upload_run,
 )
 from agents.learning._queue import Heartbeat, claim, reap_stale
-from agents.learning._storage import (
-    LOCAL_STUDY_FILE,
-    StorageOutageError,
-    import_optuna,
-    open_storage,
-    open_study,
-)
+from agents.learning._storage import LOCAL_STUDY_FILE, import_optuna, open_storage, open_study
 from agents.learning.grid import BASES, Grid, GridPoint, load_grid
 from agents.outputs import write_json
 from agents.paths import PROJECT_ROOT, rel_path
@@ -135,6 +129,8 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
         DiskFullError: the disk filled up (the point's last complete checkpoint is kept).
     """
     from optuna.trial import TrialState
+
+    from agents.learning._retry import StorageOutageError
 
     grid = load_grid(grid_path, out)
     store = open_artifact_store(artifacts) if artifacts is not None else None
