@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import subprocess
 import sys
 import time
@@ -127,11 +128,11 @@ def test_workers_ride_out_a_restart_and_an_outage(tmp_path, server):
 
 def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_path, server):
     url = server.url()
-    path = _grid(tmp_path, "limit", seeds=(0,), timesteps=1024, checkpoint_freq=128)
-    ckpts = tmp_path / "out" / "dawson1994" / "ppo_s0" / "checkpoints"
-    proc = _worker(path, url, "--db-outage-limit", "2")
+    path = _grid(tmp_path, "limit", seeds=(0,), timesteps=2048, checkpoint_freq=128)
+    run = tmp_path / "out" / "dawson1994" / "ppo_s0"
+    proc = _worker(path, url, "--db-outage-limit", "1")
     try:
-        _wait("a checkpoint", lambda: any(ckpts.glob("rl_model_*_steps.zip")), [proc])
+        _wait("a checkpoint", lambda: any((run / "checkpoints").glob("rl_model_*_steps.zip")), [proc])
         server.stop()
         t = time.time()
         _, err = proc.communicate(timeout=120)
@@ -141,15 +142,23 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
         server.start()
     assert proc.returncode == 75, err
     last = err.strip().splitlines()[-1]
-    assert last.startswith("predef sweep: error: the study's database") and "--db-outage-limit 2" in last, err
-    saved = max(int(f.name.split("_")[2]) for f in ckpts.glob("rl_model_*_steps.zip"))
+    assert last.startswith("predef sweep: error: the study's database") and "--db-outage-limit 1" in last, err
+    # stopped while training (train saved a checkpoint at that step), or, on a fast machine,
+    # after training, when the result could not be told: either way nothing is redone
+    interrupted = re.search(r"interrupted at (\d+) env steps", err)
+    finished = (run / "train_summary.json").stat().st_mtime if not interrupted else None
     status = sweep(path, storage=url)  # the next worker: the point is re-queued (its worker is gone)
     assert (status["done"], status["left"], status["failed_attempts"]) == (1, 0, 1)
     with (tmp_path / "out" / "results.csv").open() as fh:
         (row,) = list(csv.DictReader(fh))
-    assert int(row["resumed_from_steps"]) == saved and int(row["timesteps"]) == 1024
-    print(f"worker stopped {stopped_s:.1f} s after the server; resumed from {saved} env steps "
-          "(the step it stopped at: none redone)")
+    assert int(row["timesteps"]) == 2048
+    if interrupted:
+        assert int(row["resumed_from_steps"]) == int(interrupted.group(1)), (row, err)
+    else:
+        assert row["resumed_from_steps"] == "" and (run / "train_summary.json").stat().st_mtime == finished
+    print(f"worker stopped {stopped_s:.1f} s after the server; "
+          + (f"resumed from {interrupted.group(1)} env steps, the step it stopped at" if interrupted
+             else "its finished run was taken as it was"))
 
 
 def test_a_wrong_password_is_refused_before_training(tmp_path, server, capsys):
