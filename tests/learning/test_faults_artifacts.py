@@ -81,7 +81,9 @@ def test_a_lost_workers_point_resumes_elsewhere_from_its_uploaded_checkpoint(tmp
     resumed = int(row["resumed_from_steps"])
     assert row["point"] == "dawson1994/ppo_s0" and int(row["timesteps"]) == 1024
     assert resumed >= seen and max(local) - resumed <= FREQ, (seen, local, resumed)
-    print(f"A had checkpoints up to {max(local)} env steps when killed; B resumed from {resumed}")
+    with capsys.disabled():  # the measurement, for docs/reliability.md (pytest -s)
+        print(f"A had checkpoints up to {max(local)} env steps when killed (an upload at {seen} "
+              f"seen); B resumed from {resumed}")
 
     dest = tmp_path / "fetched"  # a third place gets the finished run from the store
     got = fetch(path, dest, art, storage=postgres_url)

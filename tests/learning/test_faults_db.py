@@ -19,6 +19,7 @@ import os
 import re
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -131,15 +132,21 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
     path = _grid(tmp_path, "limit", seeds=(0,), timesteps=2048, checkpoint_freq=128)
     run = tmp_path / "out" / "dawson1994" / "ppo_s0"
     proc = _worker(path, url, "--db-outage-limit", "1")
+    lines: list[tuple[float, str]] = []  # (time, stderr line): when the worker said it stopped
+    reader = threading.Thread(target=lambda: lines.extend((time.time(), ln) for ln in proc.stderr))
+    reader.start()
     try:
         _wait("a checkpoint", lambda: any((run / "checkpoints").glob("rl_model_*_steps.zip")), [proc])
         server.stop()
         t = time.time()
-        _, err = proc.communicate(timeout=120)
-        stopped_s = time.time() - t
+        proc.wait(timeout=120)
+        exited_s = time.time() - t
+        reader.join(timeout=10)
     finally:
         proc.kill()
         server.start()
+    err = "".join(ln for _, ln in lines)
+    said_s = next(at for at, ln in lines if "predef sweep: error" in ln) - t if "predef sweep: error" in err else None
     assert proc.returncode == 75, err
     last = err.strip().splitlines()[-1]
     assert last.startswith("predef sweep: error: the study's database") and "--db-outage-limit 1" in last, err
@@ -151,12 +158,13 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
     assert (status["done"], status["left"], status["failed_attempts"]) == (1, 0, 1)
     with (tmp_path / "out" / "results.csv").open() as fh:
         (row,) = list(csv.DictReader(fh))
-    assert int(row["timesteps"]) == 2048
+    # a PPO run resumed mid-rollout ends with its last full rollout (2 envs x 64 steps)
+    assert 2048 <= int(row["timesteps"]) < 2048 + 128, row
     if interrupted:
         assert int(row["resumed_from_steps"]) == int(interrupted.group(1)), (row, err)
     else:
         assert row["resumed_from_steps"] == "" and (run / "train_summary.json").stat().st_mtime == finished
-    print(f"worker stopped {stopped_s:.1f} s after the server; "
+    print(f"worker's error line {said_s:.1f} s and its exit {exited_s:.1f} s after the server stopped; "
           + (f"resumed from {interrupted.group(1)} env steps, the step it stopped at" if interrupted
              else "its finished run was taken as it was"))
 

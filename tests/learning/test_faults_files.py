@@ -124,7 +124,8 @@ def test_a_corrupt_pickle_is_skipped_and_named(finished_run, tmp_path, caplog):
     assert latest_checkpoint(run) is None
 
 
-def test_a_truncated_model_or_statistics_file_is_named_on_load(finished_run, tmp_path):
+def test_a_truncated_model_or_statistics_file_is_named_on_load(finished_run, tmp_path, capsys):
+    from agents.cli import main
     from agents.learning.loader import load_policy_dir
 
     for name in ("model.zip", "vecnormalize.pkl"):
@@ -134,6 +135,11 @@ def test_a_truncated_model_or_statistics_file_is_named_on_load(finished_run, tmp
         f.write_bytes(f.read_bytes()[:100])
         with pytest.raises(CorruptFileError, match=str(f).replace(".", r"\.")):
             load_policy_dir(run)
+    capsys.readouterr()
+    assert main(["evaluate", "--policy", str(tmp_path / "model.zip"), "--episodes", "1",
+                 "--out", str(tmp_path / "evaluation")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{tmp_path / 'model.zip' / 'model.zip'} is truncated" in err, err
 
 
 # --- a full disk --------------------------------------------------------------------------------------
