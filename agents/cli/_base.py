@@ -245,12 +245,15 @@ def _main(argv: list[str] | None) -> int:
         print(f"{prog}: interrupted; no partial results were kept", file=sys.stderr)
         return 130
     except Exception as exc:  # a full disk (74), a database outage past its limit (75)
+        from agents.atomic import DISK_FULL_EXIT
+
         status = _fault_status(exc)
         if status is None:
             raise
         said = _one_line(exc)
-        print(f"{prog}: error: {said if said.startswith('disk full') or status != 74 else 'disk full: ' + said}",
-              file=sys.stderr)
+        if status == DISK_FULL_EXIT and not said.startswith("disk full"):  # a bare ENOSPC OSError
+            said = f"disk full: {said}"
+        print(f"{prog}: error: {said}", file=sys.stderr)
         return status
 
 

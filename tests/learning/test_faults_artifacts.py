@@ -73,7 +73,8 @@ def test_a_lost_workers_point_resumes_elsewhere_from_its_uploaded_checkpoint(tmp
         a.wait()
     finally:
         a.kill()
-    local = [int(f.name.split("_")[2]) for f in (out_a / "dawson1994/ppo_s0/checkpoints").glob("rl_model_*_steps.zip")]
+    local = [int(f.name.split("_")[2])
+             for f in (out_a / "dawson1994/ppo_s0/checkpoints").glob("rl_model_*_steps.zip")]
     status = sweep(path, storage=postgres_url, out=out_b, artifacts=art)
     assert (status["done"], status["left"], status["failed_attempts"]) == (1, 0, 1)
     with (out_b / "results.csv").open() as fh:

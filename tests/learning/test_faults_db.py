@@ -15,6 +15,7 @@ figures measured by hand for 60 s.
 from __future__ import annotations
 
 import csv
+import math
 import os
 import re
 import subprocess
@@ -82,7 +83,8 @@ class _Watch:
     def __init__(self, url, tmp_path, name):
         from agents.learning._storage import open_storage
 
-        self.storage, self.name, self.study = open_storage(url, tmp_path / "unused.log", outage_limit=120), name, None
+        self.storage = open_storage(url, tmp_path / "unused.log", outage_limit=120)
+        self.name, self.study = name, None
 
     def __call__(self):
         import optuna
@@ -146,7 +148,7 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
         proc.kill()
         server.start()
     err = "".join(ln for _, ln in lines)
-    said_s = next(at for at, ln in lines if "predef sweep: error" in ln) - t if "predef sweep: error" in err else None
+    said_s = next((at - t for at, ln in lines if "predef sweep: error" in ln), math.nan)
     assert proc.returncode == 75, err
     last = err.strip().splitlines()[-1]
     assert last.startswith("predef sweep: error: the study's database") and "--db-outage-limit 1" in last, err
