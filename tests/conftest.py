@@ -1,5 +1,6 @@
-"""Shared fixtures: ``tiny`` (the smallest train settings the smoke runs use) and
-``postgres_url`` (a real PostgreSQL server). The project checkout is
+"""Shared fixtures: ``tiny`` (the smallest train settings the smoke runs use),
+``postgres_url`` (a real PostgreSQL server) and ``postgres_server`` (one a test module may
+stop, start and restart). The project checkout is
 ``agents.paths.PROJECT_ROOT``; tests import nothing from other test modules."""
 
 from pathlib import Path
@@ -135,5 +136,16 @@ def postgres_url():
     server = PostgresServer()
     try:
         yield server.url()
+    finally:
+        server.close()
+
+
+@pytest.fixture(scope="module")
+def postgres_server():
+    """A :class:`PostgresServer` of the test module's own, with password logins (its
+    ``password``; ``url(password)`` for another one): the fault tests stop, start and restart it."""
+    server = PostgresServer(password="predef-faults")
+    try:
+        yield server
     finally:
         server.close()

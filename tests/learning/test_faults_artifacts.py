@@ -19,7 +19,7 @@ import yaml
 
 from agents.cli import main
 from agents.learning.sweep import fetch, sweep
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 PREDEF = [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main(sys.argv[1:]))"]
 TINY = {"eval_env_overrides": {"t_final": 1.0}, "eval.n_episodes": 1, "n_envs": 2,

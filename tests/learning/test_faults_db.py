@@ -28,7 +28,7 @@ import yaml
 
 from agents.cli import main
 from agents.learning.sweep import sweep, sweep_status
-from tests.conftest import ROOT, PostgresServer
+from agents.paths import PROJECT_ROOT as ROOT
 
 pytestmark = pytest.mark.slow
 
@@ -37,15 +37,6 @@ OUTAGE_S = float(os.environ.get("PREDEF_FAULTS_OUTAGE_S", "6"))
 TINY = {"eval_env_overrides": {"t_final": 1.0}, "eval.n_episodes": 1, "n_envs": 2,
         "hyperparams.n_steps": 64, "hyperparams.batch_size": 32, "hyperparams.n_epochs": 1,
         "hyperparams.policy_kwargs.net_arch": {"pi": [8], "vf": [8]}}
-
-
-@pytest.fixture(scope="module")
-def server():
-    pg = PostgresServer(password="predef-faults")
-    try:
-        yield pg
-    finally:
-        pg.close()
 
 
 def _grid(tmp_path, name, seeds, timesteps, checkpoint_freq):
@@ -98,20 +89,20 @@ class _Watch:
         return states.count(optuna.trial.TrialState.COMPLETE), states.count(optuna.trial.TrialState.RUNNING)
 
 
-def test_workers_ride_out_a_restart_and_an_outage(tmp_path, server):
-    url = server.url()
+def test_workers_ride_out_a_restart_and_an_outage(tmp_path, postgres_server):
+    url = postgres_server.url()
     path = _grid(tmp_path, "outage", seeds=range(3), timesteps=512, checkpoint_freq=128)
     procs = [_worker(path, url), _worker(path, url, "--wait")]
     states = _Watch(url, tmp_path, "outage")
     try:
         _wait("two points training", lambda: states()[1] == 2, procs)
         t = time.time()
-        server.restart()
+        postgres_server.restart()
         restart_s = time.time() - t
         _wait("a point finished and two training", lambda: states()[0] >= 1 and states()[1] == 2, procs)
-        server.stop()
+        postgres_server.stop()
         time.sleep(OUTAGE_S)  # the workers train on meanwhile
-        server.start()
+        postgres_server.start()
         outs = [p.communicate(timeout=300) for p in procs]
     finally:
         for p in procs:
@@ -129,8 +120,8 @@ def test_workers_ride_out_a_restart_and_an_outage(tmp_path, server):
           + "; ".join(line for line in logs.splitlines() if "back after" in line))
 
 
-def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_path, server):
-    url = server.url()
+def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_path, postgres_server):
+    url = postgres_server.url()
     path = _grid(tmp_path, "limit", seeds=(0,), timesteps=2048, checkpoint_freq=128)
     run = tmp_path / "out" / "dawson1994" / "ppo_s0"
     proc = _worker(path, url, "--db-outage-limit", "1")
@@ -139,14 +130,14 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
     reader.start()
     try:
         _wait("a checkpoint", lambda: any((run / "checkpoints").glob("rl_model_*_steps.zip")), [proc])
-        server.stop()
+        postgres_server.stop()
         t = time.time()
         proc.wait(timeout=120)
         exited_s = time.time() - t
         reader.join(timeout=10)
     finally:
         proc.kill()
-        server.start()
+        postgres_server.start()
     err = "".join(ln for _, ln in lines)
     said_s = next((at - t for at, ln in lines if "predef sweep: error" in ln), math.nan)
     assert proc.returncode == 75, err
@@ -171,9 +162,9 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
              else "its finished run was taken as it was"))
 
 
-def test_a_wrong_password_is_refused_before_training(tmp_path, server, capsys):
+def test_a_wrong_password_is_refused_before_training(tmp_path, postgres_server, capsys):
     path = _grid(tmp_path, "password", seeds=(0,), timesteps=128, checkpoint_freq=128)
-    assert main(["sweep", "--grid", str(path), "--storage", server.url("wrong")]) == 2
+    assert main(["sweep", "--grid", str(path), "--storage", postgres_server.url("wrong")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "refused the user name or password" in err, err
     assert "wrong" not in err  # the password is not echoed

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from agents.atomic import CorruptFileError, DiskFullError, atomic_path, check_zip, load_pickle
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 TINY = {"eval_env_overrides": {"t_final": 1.0}, "eval.n_episodes": 1, "n_envs": 2,
         "hyperparams.n_steps": 64, "hyperparams.batch_size": 32, "hyperparams.n_epochs": 1,
