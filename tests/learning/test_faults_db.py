@@ -1,7 +1,7 @@
 """A database that goes away (docs/reliability.md), on a real PostgreSQL 15 server of this
 module's own (stopped and started by the tests; password logins):
 
-* two workers on a three-point grid ride out a ``pg_ctl restart`` and an outage in the middle of it:
+* two workers on a four-point grid ride out a ``pg_ctl restart`` and an outage in the middle of it:
   every point finishes once, no attempt fails, nothing is trained twice;
 * past ``--db-outage-limit`` a worker stops with one line and exit status 75, its point
   resumable: the next worker resumes it from the checkpoint saved when it stopped;
@@ -91,8 +91,9 @@ class _Watch:
 
 def test_workers_ride_out_a_restart_and_an_outage(tmp_path, postgres_server):
     url = postgres_server.url()
-    path = _grid(tmp_path, "outage", seeds=range(3), timesteps=512, checkpoint_freq=128)
-    procs = [_worker(path, url), _worker(path, url, "--wait")]
+    # four points: after the first finishes, two are still training for a point's length
+    path = _grid(tmp_path, "outage", seeds=range(4), timesteps=512, checkpoint_freq=128)
+    procs = [_worker(path, url, "--wait"), _worker(path, url, "--wait")]
     states = _Watch(url, tmp_path, "outage")
     try:
         _wait("two points training", lambda: states()[1] == 2, procs)
@@ -111,10 +112,10 @@ def test_workers_ride_out_a_restart_and_an_outage(tmp_path, postgres_server):
     logs = "".join(err for _, err in outs)
     assert "unreachable" in logs and "back after" in logs, logs
     st = sweep_status(path, storage=url)
-    assert (st["done"], st["running"], st["left"], st["failed_attempts"]) == (3, 0, 0, 0), st
+    assert (st["done"], st["running"], st["left"], st["failed_attempts"]) == (4, 0, 0, 0), st
     with (tmp_path / "out" / "results.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert sorted(r["point"] for r in rows) == [f"dawson1994/ppo_s{s}" for s in range(3)]
+    assert sorted(r["point"] for r in rows) == [f"dawson1994/ppo_s{s}" for s in range(4)]
     assert all(r["resumed_from_steps"] == "" and int(r["timesteps"]) == 512 for r in rows), rows
     print(f"restart took {restart_s:.1f} s; outage {OUTAGE_S:g} s; outages seen by the workers: "
           + "; ".join(line for line in logs.splitlines() if "back after" in line))
