@@ -107,7 +107,7 @@ def test_a_lost_workers_point_resumes_elsewhere_from_its_uploaded_checkpoint(tmp
 
 def _read_only_folder(tmp_path):
     """A folder this process cannot write: mode 555, or for root (who ignores modes) a
-    read-only tmpfs."""
+    read-only tmpfs; where root cannot mount, a file standing where the folder should be."""
     folder = tmp_path / "read_only"
     folder.mkdir()
     if os.geteuid() != 0:
@@ -116,7 +116,9 @@ def _read_only_folder(tmp_path):
     res = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(folder)],
                          capture_output=True, text=True)
     if res.returncode != 0:
-        pytest.skip(f"cannot mount a read-only tmpfs: {res.stderr.strip()}")
+        folder.rmdir()
+        folder.write_text("a file, not a folder")
+        return folder, None
     return folder, ["umount", "-l", str(folder)]
 
 
