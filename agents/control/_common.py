@@ -3,7 +3,10 @@
 Observations are read as (n, obs_dim) float64 rows (:func:`batch_obs`), actions leave as
 float32 (1,) or (n, 1) (:func:`float32_action`); :class:`StatefulBatch` keeps per-row state
 arrays; :class:`ElectromechController` is the base of the model-based controllers (pid,
-oracle), which need the order-3 electromechanical plant and warn on a model mismatch.
+oracle, ...), which need the order-3 electromechanical plant and warn on a model mismatch.
+The model-based controllers share the drive's current-limit setting
+(:func:`check_current_limit`, :func:`current_limit_amps`) and the nominal plant sampled at
+the control period (:func:`sampled_model`, :class:`SampledModel`).
 """
 
 from __future__ import annotations
@@ -15,8 +18,17 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
-from predef_env.config import ConfigError, check_open_interval, from_dict, reject_unknown, to_dict
+from predef_env.config import (
+    ConfigError,
+    _as_float,
+    check_open_interval,
+    check_positive,
+    from_dict,
+    reject_unknown,
+    to_dict,
+)
 from predef_env.plant import ElectromechanicalPlant, make_plant
 
 F32_MAX = float(np.finfo(np.float32).max)
@@ -104,6 +116,110 @@ def env_current_limit(env: Any) -> float | None:
     if cfg is None or getattr(cfg, "constraint_mode", "off") == "off":
         return None
     return float(cfg.constraints.current_limit)
+
+
+def check_current_limit(value: Any, what: str = "current_limit") -> str | float:
+    """A drive's current-limit setting: ``"auto"``, ``"off"`` or a current in A (> 0).
+
+    Args:
+        value: the setting as given in a controller config.
+        what: the setting's name in the error message.
+
+    Returns:
+        ``"auto"``, ``"off"`` or the current as a float.
+
+    Raises:
+        ConfigError: anything else, naming ``what`` and the allowed values.
+    """
+    if isinstance(value, str) and value in ("auto", "off"):
+        return value
+    if isinstance(value, (str, bool)) or value is None:
+        raise ConfigError(f"{what} must be 'auto', 'off' or a current in A (> 0), got {value!r}")
+    return check_positive(what, value)
+
+
+def check_current_margin(value: Any, what: str = "current_margin") -> float:
+    """The fraction (0, 1] of the environment's hard current limit a drive keeps to."""
+    v = _as_float(what, value)
+    if not 0.0 < v <= 1.0:
+        raise ConfigError(f"{what} must lie in (0, 1], got {value!r}")
+    return v
+
+
+def current_limit_amps(setting: str | float, margin: float, env: Any) -> float | None:
+    """The current (A) a drive limits to, or None for no limiting.
+
+    ``setting`` (:func:`check_current_limit`): ``"auto"`` limits where the environment
+    monitors the physical limits (the RL ids), at ``margin`` times its hard limit derated by
+    ``1 - f`` for a parameter randomisation of +-f (the drive computes I from the nominal R;
+    the true current is up to 1/(1 - f) times that); ``"off"`` never; a number is that limit.
+    """
+    if setting == "auto":
+        limit = env_current_limit(env)
+        return None if limit is None else margin * (1.0 - env_param_randomization(env)) * limit
+    return None if setting == "off" else float(setting)
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledModel:
+    """The nominal electromechanical plant sampled at the control period (zero-order hold).
+
+    Continuous model (a = N/M, b = B/M, c = K_B/(M L), r = c_R, docs/MODEL.md):
+    x' = A x + e3 q + e2 w(x1), w = -a sin x1. Over one period with q held and w held at
+    its midpoint value w(x1 + x2 dt/2) this is exactly (up to O(dt^2) in w)::
+
+        x_{k+1} = Ad x_k + Bd q_k + Gd w_k,
+
+    ``Bd1`` = int_0^dt e^{A(dt-s)} e3 s ds is the response to an input ramping as s (the
+    slope correction of a held feed-forward). Arrays are (3, 3) and (3,); ``M`` turns x3 into
+    the current, I = M x3 (A).
+    """
+
+    a: float
+    b: float
+    c: float
+    r: float
+    M: float
+    dt: float
+    A: np.ndarray
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Gd: np.ndarray
+    Bd1: np.ndarray
+
+    def gravity(self, x: np.ndarray) -> np.ndarray:
+        """w_k = -a sin(x1 + x2 dt/2) for states (..., 3) (the midpoint gravity term)."""
+        x = np.asarray(x, dtype=float)
+        return -self.a * np.sin(x[..., 0] + 0.5 * self.dt * x[..., 1])
+
+    def step(self, x: np.ndarray, q: np.ndarray | float) -> np.ndarray:
+        """x_{k+1} for states (..., 3) and held inputs q (...) (rad/s^3)."""
+        x = np.asarray(x, dtype=float)
+        q = np.asarray(q, dtype=float)
+        return (x @ self.Ad.T + q[..., None] * self.Bd
+                + self.gravity(x)[..., None] * self.Gd)
+
+
+def sampled_model(plant: ElectromechanicalPlant, dt: float) -> SampledModel:
+    """The :class:`SampledModel` of ``plant`` at period ``dt`` (s), by one matrix exponential.
+
+    Raises:
+        ConfigError: ``dt`` not > 0.
+    """
+    dt = check_positive("dt", dt)
+    p = plant.params
+    a, b = p.N / p.M, p.B / p.M
+    c, r = p.K_B / (p.M * p.L), p.c_R
+    A = np.array([[0.0, 1.0, 0.0], [0.0, -b, 1.0], [0.0, -c, -r]])
+    # One exponential gives Ad, Bd (held q), Gd (held w), Bd1 (q ramping as s).
+    big = np.zeros((6, 6))
+    big[:3, :3] = A
+    big[2, 3] = 1.0  # q
+    big[1, 4] = 1.0  # w
+    big[3, 5] = 1.0  # q' : q(s) = q0 + s q'
+    E = scipy.linalg.expm(big * dt)
+    return SampledModel(a=a, b=b, c=c, r=r, M=p.M, dt=dt, A=A, Ad=E[:3, :3], Bd=E[:3, 3],
+                        Gd=E[:3, 4], Bd1=E[:3, 5])
 
 
 def env_param_randomization(env: Any) -> float:

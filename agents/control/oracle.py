@@ -16,18 +16,19 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from agents.control._common import (
     ElectromechController,
     batch_obs,
     check_bool,
+    check_current_limit,
+    check_current_margin,
     check_rho,
+    current_limit_amps,
     electromech_plant,
-    env_current_limit,
-    env_param_randomization,
     env_u_max,
     float32_action,
+    sampled_model,
 )
 from predef_env.config import ConfigError, _as_float, check_positive, to_dict
 from predef_env.config import from_dict as _config_from_dict
@@ -109,14 +110,8 @@ class OracleConfig:
             raise ConfigError("quantizer_error_feedback must lie in [0, 1], got "
                               f"{self.quantizer_error_feedback!r}")
         self.u_limit = check_positive("u_limit", self.u_limit)
-        if not (isinstance(self.current_limit, str) and self.current_limit in ("auto", "off")):
-            if isinstance(self.current_limit, str) or self.current_limit is None:
-                raise ConfigError("current_limit must be 'auto', 'off' or a current in A (> 0), "
-                                  f"got {self.current_limit!r}")
-            self.current_limit = check_positive("current_limit", self.current_limit)
-        self.current_margin = _as_float("current_margin", self.current_margin)
-        if not 0.0 < self.current_margin <= 1.0:
-            raise ConfigError(f"current_margin must lie in (0, 1], got {self.current_margin!r}")
+        self.current_limit = check_current_limit(self.current_limit)
+        self.current_margin = check_current_margin(self.current_margin)
         self.dt = check_positive("dt", self.dt)
         self.rho = check_rho(self.rho)
         if not (isinstance(self.plant, str) and self.plant == "env"):
@@ -194,31 +189,16 @@ class DiscreteFeedbackLinearization(ElectromechController):
             config = OracleConfig.from_dict(config)
         self.config = cfg = config
         self.plant = electromech_plant(cfg.plant, env, "oracle")
-        p = self.plant.params
-        self.a, self.b = p.N / p.M, p.B / p.M
-        self.c, self.r = p.K_B / (p.M * p.L), p.c_R
-        self.dt = dt = cfg.dt
+        self.dt = cfg.dt
+        self.model = sm = sampled_model(self.plant, cfg.dt)
+        self.a, self.b, self.c, self.r = sm.a, sm.b, sm.c, sm.r
+        self.A, self.Ad, self.Bd, self.Gd, self.Bd1 = sm.A, sm.Ad, sm.Bd, sm.Gd, sm.Bd1
         # Never above the env's action bound: the env then never clips, and Q(u) - u in the
         # quantizer error feedback is the quantization error alone (bounded by Lemma 7).
         self.u_limit = min(cfg.u_limit, env_u_max(env))
-        if cfg.current_limit == "auto":
-            limit = env_current_limit(env)
-            self.i_limit = None if limit is None else \
-                cfg.current_margin * (1.0 - env_param_randomization(env)) * limit
-        else:
-            self.i_limit = None if cfg.current_limit == "off" else float(cfg.current_limit)
+        self.i_limit = current_limit_amps(cfg.current_limit, cfg.current_margin, env)
         # x3 at I_lim (I = M x3), in the model's units
-        self.x3_limit = None if self.i_limit is None else self.i_limit / p.M
-        A = np.array([[0.0, 1.0, 0.0], [0.0, -self.b, 1.0], [0.0, -self.c, -self.r]])
-        self.A = A
-        # One exponential gives Ad, Bd (held q), Gd (held w), Bd1 (q ramping as s).
-        big = np.zeros((6, 6))
-        big[:3, :3] = A
-        big[2, 3] = 1.0  # q
-        big[1, 4] = 1.0  # w
-        big[3, 5] = 1.0  # q' : q(s) = q0 + s q'
-        E = scipy.linalg.expm(big * dt)
-        self.Ad, self.Bd, self.Gd, self.Bd1 = E[:3, :3], E[:3, 3], E[:3, 4], E[:3, 5]
+        self.x3_limit = None if self.i_limit is None else self.i_limit / sm.M
         self.beta = float(self.Bd @ self.Bd1 / (self.Bd @ self.Bd)) if cfg.slope_feedforward else 0.0
         self.z_poles = cfg.z_poles
         self.char_poly = np.real(np.poly(self.z_poles))  # z^3 + c2 z^2 + c1 z + c0
