@@ -16,6 +16,7 @@ from typing import Any
 
 from agents.control.backstepping import PredefinedTimeBackstepping
 from agents.control.classical import ClassicalBackstepping
+from agents.control.mpc import MPCController
 from agents.control.oracle import DiscreteFeedbackLinearization
 from agents.control.pid import CascadedPID
 from predef_env.config import ConfigError, check_choice
@@ -26,7 +27,7 @@ __all__ = ["CONTROLLER_KINDS", "DEFAULT_KIND", "build_controller"]
 CONTROLLER_KINDS: dict[str, type] = {
     cls.kind: cls
     for cls in (PredefinedTimeBackstepping, ClassicalBackstepping, CascadedPID,
-                DiscreteFeedbackLinearization)
+                DiscreteFeedbackLinearization, MPCController)
 }
 DEFAULT_KIND = PredefinedTimeBackstepping.kind
 

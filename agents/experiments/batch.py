@@ -6,7 +6,8 @@
 that module is missing), on :class:`SerialVectorEnv` over N single environments. It
 returns a :class:`BatchResult`: per run the settling time (s), max |e| after T_j (rad),
 IAE (rad s), peak |u| (rad/s^3), control energy ((rad/s^3)^2 s), quantizer switches and
-the divergence flag, plus the error trace e (N, n_steps) (rad).
+the divergence flag, plus the error trace e (N, n_steps) (rad), and an optimising
+policy's ``solver_stats`` (:func:`solver_stats`: the MPC's counts).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from agents.policy import load_policy
 from agents.run_config import RunConfig, env_settings, make_env
 from predef_env.config import ConfigError
 
-__all__ = ["BatchResult", "run_batch", "run_episodes_batched", "SerialVectorEnv", "make_vector_env"]
+__all__ = ["BatchResult", "run_batch", "solver_stats", "run_episodes_batched", "SerialVectorEnv", "make_vector_env"]
 
 
 class SerialVectorEnv:
@@ -96,7 +97,8 @@ class BatchResult:
     rad, ``iae`` (n,) rad s, ``peak_abs_u`` (n,) rad/s^3, ``control_energy`` (n,)
     (rad/s^3)^2 s, ``quantizer_switches`` (n,), ``diverged`` (n,) bool, ``t`` (n_steps,) s,
     ``e`` (n, n_steps) rad (the error after each step; inf after a run diverged), plus the
-    backend used (``vector`` or ``serial``) and the wall time of the loop (s).
+    backend used (``vector`` or ``serial``), the wall time of the loop (s) and the policy's
+    ``solver_stats`` (:func:`solver_stats`; None for most).
     """
 
     settling_time: np.ndarray
@@ -110,6 +112,14 @@ class BatchResult:
     e: np.ndarray
     backend: str
     wall_s: float
+    solver_stats: dict[str, Any] | None = None
+
+
+def solver_stats(policy: Any) -> dict[str, Any] | None:
+    """A copy of ``policy.solver_stats`` (through an adapter too: the MPC's counts of control
+    steps, QP solves, failures and safe-input steps), or None for a policy without one."""
+    stats = getattr(policy, "solver_stats", None)
+    return dict(stats) if isinstance(stats, dict) else None
 
 
 def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = None,
@@ -185,7 +195,7 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
         max_abs_error_after_T=absE[:, after].max(axis=1) if after.any() else np.full(n, np.nan),
         iae=np.where(diverged, np.inf, np.sum(np.where(np.isfinite(absE), absE, 0.0), axis=1) * dt),
         peak_abs_u=peak, control_energy=energy, quantizer_switches=switches, diverged=diverged,
-        t=t, e=E, backend=backend, wall_s=wall)
+        t=t, e=E, backend=backend, wall_s=wall, solver_stats=solver_stats(policy))
 
 
 def run_episodes_batched(run_cfg: RunConfig, policy: Any, seeds: Sequence[int],

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.experiments.batch import run_episodes_batched
+from agents.experiments.batch import run_episodes_batched, solver_stats
 from agents.experiments.metrics import summarize
 from agents.experiments.rollout import Trajectory, run_episode
 from agents.experiments.seeding import episode_seeds
@@ -75,8 +75,9 @@ def batched_by_default(spec: str) -> bool:
 
 def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
                   keep_first: bool, batched: bool | None = None, progress: bool = False
-                  ) -> tuple[list[dict[str, Any]], list[str], Trajectory | None]:
-    """Rows (seed, x0, metrics) of ``episodes`` seeded episodes, and the first trajectory.
+                  ) -> tuple[list[dict[str, Any]], list[str], Trajectory | None, dict | None]:
+    """Rows (seed, x0, metrics) of ``episodes`` seeded episodes, the first trajectory, and the
+    policy's ``solver_stats`` (an optimising controller's counts, e.g. the MPC's; else None).
 
     ``batched`` (None: :func:`batched_by_default`) steps all episodes in one vector env
     (:func:`agents.experiments.batch.run_episodes_batched`); otherwise one at a time
@@ -119,7 +120,7 @@ def _run_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed
         if keep_first and i == 0:
             first = traj
     bar.close()
-    return rows, names, first
+    return rows, names, first, solver_stats(policy)
 
 
 def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, episodes: int = 20,
@@ -153,7 +154,9 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
     shorter than t_final: ended at a physical limit or diverged; it counts as not settled),
     plus ``n_episodes``, ``policy``,
     ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
-    ``resolved_config``. Worst is the max except for ``return`` and ``settled_by_T`` (min).
+    ``resolved_config``, and for a policy that solves an optimisation problem per step (the
+    MPC) ``solver_stats`` (its counts: steps, QP solves, failures, safe-input steps). Worst
+    is the max except for ``return`` and ``settled_by_T`` (min).
     """
     run_cfg, path = default_run_config(run_cfg, [policy_spec], env_id)
     with (contextlib.nullcontext() if out is None else run_directory(out, overwrite, config=run_cfg)) as tmp:
@@ -195,12 +198,14 @@ def default_run_config(run_cfg: RunConfig | str | Path | None, specs: list[str],
 def evaluate_episodes(spec: str, run_cfg: RunConfig, episodes: int, seed: int, fixed_x0: bool,
                       path: str | None, keep_first: bool, batched: bool | None = None,
                       progress: bool = False):
-    rows, names, first = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first, batched,
-                                       progress)
+    rows, names, first, stats = _run_episodes(spec, run_cfg, episodes, seed, fixed_x0, keep_first,
+                                              batched, progress)
     summary: dict[str, Any] = {"policy": policy_label(spec),
                                "policy_spec": portable_values(split_label(spec)[1]),
                                "config": portable_values(path), "n_episodes": episodes, "seed": seed,
                                "band": run_cfg.band, "fixed_x0": fixed_x0, "metrics": names}
     summary.update(_summaries(rows, names))
+    if stats is not None:
+        summary["solver_stats"] = stats
     summary["resolved_config"] = _resolved(run_cfg, make_env(run_cfg), path)
     return summary, rows, first

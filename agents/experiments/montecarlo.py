@@ -130,7 +130,8 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
     never settles), ``predefined_time`` (T_j, s), ``band`` (rad), ``fraction_settled_by_T``,
     ``norms`` (||x0||_2), ``diverged`` (count), ``n``, ``verdict``, ``max_abs_error_after_T``
     (rad, per run), ``settling_time_summary`` (mean/std/median/worst/cvar10), ``x0_source``,
-    ``eta_hat0_source``, ``t_final``, ``policy``, ``config``, ``backend``. ``out`` also gets
+    ``eta_hat0_source``, ``t_final``, ``policy``, ``config``, ``backend``, and for an
+    optimising policy (the MPC) ``solver_stats``. ``out`` also gets
     ``start_states.npy`` ((n, 2m): x0 then eta_hat0), ``timing.json`` (wall time, kept out of
     the summary so that it is deterministic), ``settling_vs_norm.png``, ``settling_hist.png``
     and ``maxerr_vs_norm.png`` (max |e| over t >= T_j against ||x0||). ``run_cfg`` None: a
@@ -180,6 +181,8 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
         "config": portable_values(path),
         "backend": res.backend,
     }
+    if res.solver_stats is not None:
+        summary["solver_stats"] = res.solver_stats
     if out is not None:
         with run_directory(out, overwrite, config=run_cfg) as out:
             _write_montecarlo(out, summary, res, x0, eta0, env1.n_steps * env1.dt, plots)
