@@ -29,6 +29,13 @@ process:
   episodes (``max_episode_steps=200``), so that every sub-environment resets every 200 steps;
 * the RL ids (``--rl-only`` prints just these): env-steps/s of each with random actions in
   [-1, 1] (resets included), single env and vector env at N = 1024;
+* the MPC controller (``--mpc-only`` prints just this table; ``kind: mpc``,
+  configs/controller/mpc.yaml): the time of each ``predict`` of the controller (through its
+  task adapter) on QuantizedElectromechRL-v0's reference episodes (seed 0, the first two, all
+  4000 steps each; ``--quick``: the first 1000 steps of one), wall and CPU, median and 99th
+  percentile, the median of the steps that called the QP solver, each as a ratio to the
+  control period dt and to one Pendulum-v1 step (``gymnasium.make``, measured here); and one
+  batched ``predict`` of 1024 rows (per row), as ``predef montecarlo`` calls it;
 * rendering (``--render-only`` prints just this table): ``rgb_array`` frames/s of
   ``env.render()`` on our default id after 600 steps (a full 5 s chart window), and of
   step + render (one frame per step, as ``RecordVideo`` records), against Pendulum-v1's
@@ -347,6 +354,68 @@ def kernel_rates(n: int, repeats: int, window_s: float) -> list[tuple[str, int, 
              best_rate(quantize, n, repeats, window_s), "env-steps/s")]
 
 
+def mpc_lines(repeats: int, window_s: float, quick: bool) -> list[str]:
+    """Markdown lines: the MPC's solve time per control step against dt and a Pendulum-v1 step."""
+    from agents.control import build_controller
+    from agents.control.task_adapter import TaskAdapter
+    from agents.experiments.evaluate import episode_seeds
+    from predef_env.config import load_yaml
+
+    env = gym.make("predef_env/QuantizedElectromechRL-v0")
+    dt = env.unwrapped.dt
+    spec = {**load_yaml(ROOT / "configs" / "controller" / "mpc.yaml"), "dt": dt}
+    ctrl = build_controller(spec, env)
+    pol = TaskAdapter(ctrl, env)
+    wall, cpu, qp = [], [], []
+    steps = 1000 if quick else env.unwrapped.n_steps
+    for seed in episode_seeds(0, 20)[:1 if quick else 2]:
+        obs, _ = env.reset(seed=seed)
+        pol.reset()
+        for _ in range(steps):
+            solves = ctrl.solver_stats["qp_solves"]
+            t0, c0 = time.perf_counter(), time.process_time()
+            action, _ = pol.predict(obs)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+            if ctrl.solver_stats["qp_solves"] > solves:
+                qp.append(wall[-1])
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+    stats = ctrl.solver_stats
+    n = 1024
+    venv = gym.make_vec("predef_env/QuantizedElectromechRL-v0", num_envs=n,
+                        vectorization_mode="vector_entry_point")
+    obs_b, _ = venv.reset(seed=0)
+    batched = build_controller(spec, env)
+    pol_b = TaskAdapter(batched, env)
+    pol_b.predict(obs_b)  # builds the batch's mapped function once
+
+    def batch(k: int) -> None:
+        for _ in range(k):
+            pol_b.predict(obs_b)
+
+    per_row = 1.0 / best_rate(batch, n, repeats, window_s)
+    venv.close()
+    pend_step = 1.0 / single_env_rate(gym.make("Pendulum-v1"), repeats, window_s)
+    rows = [("median, wall", np.median(wall)), ("median, CPU", np.median(cpu)),
+            ("99th percentile, wall", np.percentile(wall, 99)),
+            (f"median of the {len(qp)} steps that called the QP solver, wall",
+             np.median(qp) if qp else float("nan")),
+            (f"batched predict of {n} rows, per row (best window)", per_row)]
+    out = ["", f"MPC (configs/controller/mpc.yaml, solver {stats['solver']}, horizon "
+           f"{ctrl.config.horizon}) on QuantizedElectromechRL-v0, {len(wall)} control steps: "
+           f"{stats['unconstrained_optimum']} of {stats['control_steps']} solved in closed form "
+           f"(unconstrained optimum feasible), {stats['qp_solves']} QP solves, "
+           f"{stats['qp_failures']} failures; control period dt = {dt * 1e3:g} ms; one "
+           f"Pendulum-v1 step {pend_step * 1e6:.1f} us (gymnasium.make, best window).", "",
+           "| MPC solve time per control step | time | ratio to dt | Pendulum-v1 steps |",
+           "|---|---:|---:|---:|"]
+    out += [f"| {what} | {_fmt_time(t)} | {t / dt:.3f} | {t / pend_step:.1f} |" for what, t in rows]
+    out += ["", f"Load average at the end: {_load()}."]
+    return out
+
+
 def machine() -> str:
     import stable_baselines3
     import torch
@@ -408,6 +477,9 @@ def main(argv: list[str] | None = None) -> None:
                         "(docs/PERFORMANCE.md)")
     parser.add_argument("--render-only", action="store_true",
                         help="only the rendering frames/s table (printed)")
+    parser.add_argument("--mpc-only", action="store_true",
+                        help="only the MPC controller's solve time per control step, against "
+                             "the control period and a Pendulum-v1 step (printed)")
     parser.add_argument("--rl-only", action="store_true",
                         help="only the RL ids' env-steps/s against Pendulum-v1 (printed)")
     parser.add_argument("--randomised-only", action="store_true",
@@ -425,6 +497,9 @@ def main(argv: list[str] | None = None) -> None:
     print(lines[0], flush=True)
     if args.render_only:
         print("\n".join(render_lines(repeats, window)))
+        return
+    if args.mpc_only:
+        print("\n".join(mpc_lines(repeats, window, quick)))
         return
     if args.training_only:
         from training_speed import training_lines

@@ -104,6 +104,32 @@ class CondensedQP:
                 "lbx": lbx, "ubx": ubx}
 
 
+class _Buffered:
+    """A CasADi function evaluated in place on numpy arrays (``Function.buffer``): no argument
+    conversion per call, which costs ten times the evaluation of these small functions.
+
+    ``args``/``res`` map the function's input/output names to float64 arrays of their
+    nonzeros (column-major); write the inputs into ``args``, call, read ``res``.
+    """
+
+    def __init__(self, fn: Any):
+        self.fn = fn
+        self._buf, self._eval = fn.buffer()
+        self.args = {name: np.zeros(fn.nnz_in(i)) for i, name in enumerate(fn.name_in())}
+        self.res = {name: np.zeros(fn.nnz_out(i)) for i, name in enumerate(fn.name_out())}
+        for i, name in enumerate(fn.name_in()):
+            self._buf.set_arg(i, memoryview(self.args[name]))
+        for i, name in enumerate(fn.name_out()):
+            self._buf.set_res(i, memoryview(self.res[name]))
+
+    def __call__(self) -> None:
+        self._eval()
+
+    def stats(self) -> dict[str, Any]:
+        """The statistics of the last call (a solver's ``success``, ``return_status``)."""
+        return self._buf.stats()
+
+
 def _casadi():
     try:
         import casadi  # noqa: PLC0415  (optional: the control extra)
@@ -184,19 +210,20 @@ class QPBuilder:
             outs += [ca.vec(A_m), b_m]
         outs += [z, viol]
         p = ca.vertcat(x0, ca.vec(xr), q_ff, q_bar)
-        self._f = ca.Function("mpc_condensed_qp", [p], [ca.vertcat(*outs)])
-        self._maps: dict[int, Any] = {1: self._f}
-        self._DM = ca.DM
+        self._f = ca.Function("mpc_condensed_qp", [p], [ca.densify(ca.vertcat(*outs))], ["p"], ["qp"])
+        self._maps: dict[int, _Buffered] = {}
 
     def build(self, x0: np.ndarray, xr: np.ndarray, q_ff: np.ndarray,
               q_bar: np.ndarray) -> CondensedQP:
         """The QP of every row from x0 (n, 3), x_r,0..N (n, N+1, 3), q_ff and q̄ (n, N)."""
         n, N, nc = x0.shape[0], self.N, self.n_con
-        p = np.concatenate([x0, xr.reshape(n, -1), q_ff, q_bar], axis=1)  # vec(xr): x_r,k in turn
         fn = self._maps.get(n)
-        if fn is None:
-            fn = self._maps[n] = self._f.map(n)
-        out = np.asarray(fn(self._DM(p.T)).full()).T  # (n, n_out), columns of CasADi order
+        if fn is None:  # one function per batch size, its buffers reused
+            fn = self._maps[n] = _Buffered(self._f if n == 1 else self._f.map(n))
+        # the (n_p, n) input, column-major: row i's p = (x0, vec(xr) = x_r,0, x_r,1, .., q_ff, q̄)
+        np.concatenate([x0, xr.reshape(n, -1), q_ff, q_bar], axis=1, out=fn.args["p"].reshape(n, -1))
+        fn()
+        out = fn.res["qp"].reshape(n, -1)  # (n, n_out), each row in CasADi's (column-major) order
         i = 0
         Hz = out[:, i:i + N * N].reshape(n, N, N)  # symmetric: either order
         i += N * N
@@ -232,17 +259,22 @@ class QPSolver:
             raise ConfigError(f"solver {solver!r}: this CasADi has no such QP plugin")
         opts = {"error_on_fail": False, **QP_SOLVERS[solver](int(max_iter))}
         self.name = solver
-        self._solve = casadi.conic("mpc_qp", solver, {"h": casadi.Sparsity.dense(n_var, n_var),
+        self._conic = casadi.conic("mpc_qp", solver, {"h": casadi.Sparsity.dense(n_var, n_var),
                                                      "a": casadi.Sparsity.dense(n_con, n_var)}, opts)
+        self._call = _Buffered(self._conic)
 
     def solve(self, qp: dict[str, np.ndarray], x0: np.ndarray) -> np.ndarray | None:
-        """The solution v of ``qp`` (:meth:`CondensedQP.dense`), or None when the solver
-        reports failure, raises, or returns a non-finite point."""
+        """The solution v of ``qp`` (:meth:`CondensedQP.dense`) from the guess ``x0``, or None
+        when the solver reports failure, raises, or returns a non-finite point."""
+        args = self._call.args
+        for name, value in qp.items():  # dense matrices: their nonzeros column-major
+            args[name][:] = value.ravel(order="F")
+        args["x0"][:] = x0
         try:
-            res = self._solve(x0=x0, **qp)
+            self._call()
         except RuntimeError:
             return None
-        if not self._solve.stats().get("success", False):
+        if not self._call.stats().get("success", False):
             return None
-        v = np.asarray(res["x"], dtype=float).reshape(-1)
-        return v if np.all(np.isfinite(v)) and not math.isnan(float(res["cost"])) else None
+        v = self._call.res["x"].copy()
+        return v if np.all(np.isfinite(v)) and math.isfinite(self._call.res["cost"][0]) else None
