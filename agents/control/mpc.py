@@ -95,7 +95,7 @@ class MPCConfig:
     plant: Any = "env"
     horizon: int = 12
     weights: tuple[float, ...] = (1.0e4, 1.0, 1.0e-4)
-    input_weight: float = 1.0e-3
+    input_weight: float = 10.0
     terminal_cost: bool = True
     soft_penalty: tuple[float, ...] = (1.0e6, 1.0e6)
     current_limit: Any = "auto"

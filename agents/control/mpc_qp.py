@@ -200,8 +200,14 @@ class QPBuilder:
         for i, _ in limits:  # each |x_i| <= lim as two one-sided rows: +a z <= 1 - b, -a z <= 1 + b
             A_rows += a[i] + [-v for v in a[i]]
             B_rows += [1.0 - v for v in b[i]] + [1.0 + v for v in b[i]]
-        # the unconstrained minimiser, and its largest violation (<= 0: it is the QP's optimum)
-        z = -ca.solve(H, g)
+        # H is symmetric: rebuilt from its upper triangle, so that the graph drops the products
+        # of the lower one (CasADi keeps only what an output needs)
+        H = ca.triu(H) + ca.triu(H, False).T
+        # the unconstrained minimiser (H = 2 rho I + sum T^T Q T is positive definite: by its
+        # Cholesky factor, a quarter of the instructions of a general solve), and its largest
+        # violation (<= 0: it is the QP's optimum)
+        R = ca.chol(H)  # R^T R = H, R upper triangular
+        z = -ca.solve(R, ca.solve(R.T, g))
         viol = ca.mmax(ca.fabs(z)) - self.z_max
         outs = [ca.vec(H), g]
         if A_rows:

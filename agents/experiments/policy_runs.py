@@ -30,7 +30,7 @@ __all__ = ["RL_TASKS", "ANALYTIC", "EPISODES", "MC_STARTS", "SEED", "FULL_EPISOD
            "short_task", "rel_path"]
 
 RL_TASKS = ("predef_env/QuantizedElectromechRL-v0", "predef_env/QuantizedElectromechRL-Robust-v0")
-ANALYTIC = ("paper", "tuned", "classical", "pid", "oracle")
+ANALYTIC = ("paper", "tuned", "classical", "pid", "oracle", "mpc")
 EPISODES, MC_STARTS, SEED = 20, 1000, 0
 FULL_EPISODE_S = 40.0  # the RL ids' episode length
 IAE_CAP = FULL_EPISODE_S * math.pi  # rad s: what an episode ended early (limit, divergence) counts

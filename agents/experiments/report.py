@@ -6,7 +6,7 @@
   "AGENT [best]", its EvalCallback best model copied to ``<run>/best/``), or, for a folder
   without one, every run directory below it (a ``predef train`` output: ``model.zip`` and
   ``resolved_config.yaml``);
-* **analytic rows**: paper, tuned, classical, PID and oracle (``configs/controller/*.yaml``) on
+* **analytic rows**: paper, tuned, classical, PID, oracle and MPC (``configs/controller/*.yaml``) on
   each RL task, through the task adapter (:mod:`agents.control.task_adapter`), stored under
   ``--analytic`` (default ``results/rl/analytic/<task>/<policy>/``).
 

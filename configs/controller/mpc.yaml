@@ -9,10 +9,15 @@ kind: mpc
 plant: env                  # predict with the environment's nominal plant (dawson1994 on the RL ids,
                             #   paper on the reproduction id); a preset name or overrides also work
 horizon: 12                 # periods (0.12 s at dt = 0.01): with the Riccati terminal cost the horizon only
-                            #   has to see the constraints coming; 20 gives the same scores, slower
-weights: [1.0e4, 1.0, 1.0e-4]   # W on the (x1, x2, x3) errors (rad, rad/s, rad/s^2); with input_weight 1e-3
-                            #   the unconstrained loop (LQR) has poles near -88 +- 54j and -700 1/s
-input_weight: 1.0e-3        # rho on ((q - q_ff)/1e4)^2
+                            #   has to see the constraints coming; 20 (reference episodes, mean / worst score):
+                            #   RL-v0 100.05 / 99.78, Robust-v0 101.34 / 95.26 against 12's 100.05 / 99.78,
+                            #   101.33 / 95.17, at 1.6x the QP size
+weights: [1.0e4, 1.0, 1.0e-4]   # W on the (x1, x2, x3) errors (rad, rad/s, rad/s^2); with input_weight 10
+                            #   the unconstrained loop (LQR) has poles near -29 +- 28j and -199 1/s
+input_weight: 10.0          # rho on ((q - q_ff)/1e4)^2. 20 reference episodes (seed 0), mean / worst score,
+                            #   RL-v0 | Robust-v0: 1e-3 (poles -88 +- 54j, -699): 100.05 / 99.78 | 100.98 / 95.04
+                            #   (a period-2 limit cycle on some parameter draws); 3: 100.05 / 99.78 | 101.33 / 95.11;
+                            #   10: 100.05 / 99.78 | 101.33 / 95.17
 terminal_cost: true         # P from the discrete Riccati equation: unconstrained, the MPC is the infinite-horizon LQR
 soft_penalty: [1.0e6, 1.0e6]    # linear and quadratic cost of a slack (fraction beyond a limit): large enough to be exact
                             #   (1e4 let a -Robust-v0 start trade 30 % over the current limit for tracking)
@@ -23,8 +28,9 @@ current_margin: 0.85        # x 0.85 = 4.08 A: below the monitor's soft band (fr
 speed_limit: auto           # the env's speed limit (26.7 rad/s on the RL ids)
 speed_margin: 0.9
 voltage_margin: 0.9         # the input bound: 90 % of the supply where the env monitors limits (21.6 V of 24 V),
-                            #   out of the monitor's soft band; RL-v0 (20 reference episodes): full supply scored
-                            #   0.02 lower on average than 90 % (the soft-band charge exceeds the time it saves)
+                            #   out of the monitor's soft band; RL-v0 (20 reference episodes): the full supply
+                            #   scores 100.03 / 99.75 against 100.05 / 99.78 (the soft-band charge exceeds the
+                            #   time it saves)
 quantizer_error_feedback: 1.0   # u_k = q_k - (Q(u_{k-1}) - u_{k-1}): first-order noise shaping of the quantizer
 u_limit: 1.0e6              # rad/s^3 (also capped at the environment's supply)
 solver: daqp                # CasADi QP plugin: daqp (dual active set, dense), qpoases, osqp or qrqp
