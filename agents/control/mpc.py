@@ -251,8 +251,9 @@ class MPCController(ElectromechController):
     def _terminal_weight(self) -> np.ndarray:
         """P of the discrete Riccati equation of the error model linearised at x1 = 0.
 
-        The gravity slope J moves the sampled model only through Gd (~1e-2 dt-scaled), so one
-        P serves every reference (closed-loop poles within 0.2 % over J in [-a, a])."""
+        Gravity enters the sampled model only through Gd (~dt e2), so one P serves every
+        reference: the Riccati solutions over the slope J in [-a, a] differ from it by at
+        most 3 % (dawson1994, the shipped weights)."""
         sm = self.model
         A = sm.Ad + np.outer(sm.Gd, [1.0, 0.5 * sm.dt, 0.0]) * (-sm.a)
         B = (sm.Bd * U_REF)[:, None]
