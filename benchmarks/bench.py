@@ -34,8 +34,9 @@ process:
   task adapter) on QuantizedElectromechRL-v0's reference episodes (seed 0, the first two, all
   4000 steps each; ``--quick``: the first 1000 steps of one), wall and CPU, median and 99th
   percentile, the median of the steps that called the QP solver, each as a ratio to the
-  control period dt and to one Pendulum-v1 step (``gymnasium.make``, measured here); and one
-  batched ``predict`` of 1024 rows (per row), as ``predef montecarlo`` calls it;
+  control period dt and to one Pendulum-v1 step (``gymnasium.make``, measured here); and the
+  median batched ``predict`` over the first 300 steps (``--quick``: 100) of 1024 episodes in
+  the vector env, per row, as ``predef montecarlo`` calls it;
 * rendering (``--render-only`` prints just this table): ``rgb_array`` frames/s of
   ``env.render()`` on our default id after 600 steps (a full 5 s chart window), and of
   step + render (one frame per step, as ``RecordVideo`` records), against Pendulum-v1's
@@ -383,26 +384,27 @@ def mpc_lines(repeats: int, window_s: float, quick: bool) -> list[str]:
             if term or trunc:
                 break
     stats = ctrl.solver_stats
-    n = 1024
+    n, batch_steps = 1024, 100 if quick else 300
     venv = gym.make_vec("predef_env/QuantizedElectromechRL-v0", num_envs=n,
                         vectorization_mode="vector_entry_point")
     obs_b, _ = venv.reset(seed=0)
     batched = build_controller(spec, env)
     pol_b = TaskAdapter(batched, env)
-    pol_b.predict(obs_b)  # builds the batch's mapped function once
-
-    def batch(k: int) -> None:
-        for _ in range(k):
-            pol_b.predict(obs_b)
-
-    per_row = 1.0 / best_rate(batch, n, repeats, window_s)
+    times = []
+    for _ in range(batch_steps):  # the first seconds of n episodes: their transients included
+        t0 = time.perf_counter()
+        action, _ = pol_b.predict(obs_b)
+        times.append(time.perf_counter() - t0)
+        obs_b, *_ = venv.step(action)
+    per_row = float(np.median(times[1:])) / n  # the first call builds the batch's function
     venv.close()
     pend_step = 1.0 / single_env_rate(gym.make("Pendulum-v1"), repeats, window_s)
     rows = [("median, wall", np.median(wall)), ("median, CPU", np.median(cpu)),
             ("99th percentile, wall", np.percentile(wall, 99)),
             (f"median of the {len(qp)} steps that called the QP solver, wall",
              np.median(qp) if qp else float("nan")),
-            (f"batched predict of {n} rows, per row (best window)", per_row)]
+            (f"batched predict of {n} rows (first {batch_steps} steps of {n} episodes), median "
+             "per row", per_row)]
     out = ["", f"MPC (configs/controller/mpc.yaml, solver {stats['solver']}, horizon "
            f"{ctrl.config.horizon}) on QuantizedElectromechRL-v0, {len(wall)} control steps: "
            f"{stats['unconstrained_optimum']} of {stats['control_steps']} solved in closed form "

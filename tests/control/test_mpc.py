@@ -1,4 +1,4 @@
-"""The MPC controller (``kind: mpc``, configs/controller/mpc.yaml): constraints, batching, fallback, config."""
+"""The MPC controller (``kind: mpc``, configs/controller/mpc.yaml): limits, batching, fallback, config."""
 
 from __future__ import annotations
 
