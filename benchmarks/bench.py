@@ -359,7 +359,7 @@ def mpc_lines(repeats: int, window_s: float, quick: bool) -> list[str]:
     """Markdown lines: the MPC's solve time per control step against dt and a Pendulum-v1 step."""
     from agents.control import build_controller
     from agents.control.task_adapter import TaskAdapter
-    from agents.experiments.evaluate import episode_seeds
+    from agents.experiments.seeding import episode_seeds
     from predef_env.config import load_yaml
 
     env = gym.make("predef_env/QuantizedElectromechRL-v0")

@@ -12,11 +12,12 @@ from agents.control import build_controller
 from agents.control.mpc import MPCConfig
 from agents.control.task_adapter import TaskAdapter
 from agents.experiments.batch import run_episodes_batched
-from agents.experiments.evaluate import episode_seeds, evaluate
+from agents.experiments.evaluate import evaluate
 from agents.experiments.rollout import run_episode
+from agents.experiments.seeding import episode_seeds
+from agents.paths import PROJECT_ROOT as ROOT
 from agents.run_config import load_run_config
 from predef_env.config import ConfigError, load_yaml
-from tests.conftest import ROOT
 
 MPC = load_yaml(ROOT / "configs" / "controller" / "mpc.yaml")
 RL = "predef_env/QuantizedElectromechRL-v0"
