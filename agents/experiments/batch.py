@@ -27,7 +27,8 @@ from agents.policy import load_policy
 from agents.run_config import RunConfig, env_settings, make_env
 from predef_env.config import ConfigError
 
-__all__ = ["BatchResult", "run_batch", "solver_stats", "run_episodes_batched", "SerialVectorEnv", "make_vector_env"]
+__all__ = ["BatchResult", "run_batch", "solver_stats", "run_episodes_batched", "SerialVectorEnv",
+           "make_vector_env"]
 
 
 class SerialVectorEnv:
