@@ -6,7 +6,7 @@ points (``predef sweep --status`` counts), then estimates the remaining hours pe
 at the measured rates on this machine, for one worker::
 
     python benchmarks/campaign_throughput.py --runs results/rl/verdict results/rl/short \\
-        --grid configs/sweeps/verdict.yaml --json results/rl/verdict/throughput.json
+        --grid studies/rl_leaderboard/grids/shipped_configs.yaml --json results/rl/verdict/throughput.json
 """
 
 from __future__ import annotations

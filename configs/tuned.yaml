@@ -1,5 +1,5 @@
 # Run: the physically consistent plant (dawson1994), quantizer on, dt = 0.01 s, the tuned
-# controller (configs/controller/tuned.yaml, found by benchmarks/tune_controller.py).
+# controller (configs/controller/tuned.yaml, found by studies/controller_tuning/run.py).
 # T_j below is the tuned controller's own predefined time (<= the paper's 20 s).
 # predef simulate --config configs/tuned.yaml --out runs/tuned
 description: "Tuned Zhang & Yu controller on the consistent dawson1994 plant"

@@ -39,7 +39,7 @@ amplitude 0.2-1 rad and frequency 0.2-2 rad/s, 3-component multisines, smooth st
 :func:`normalized_score` maps an episode return to the D4RL scale: 0 for the zero-voltage
 policy, 100 for the model oracle (``configs/controller/oracle.yaml``), from the reference
 returns in ``predef_env/data/reference_returns.json`` (made by
-``python benchmarks/reference_returns.py``; seeds stored with them).
+``python studies/reference_returns/run.py``; seeds stored with them).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 # Tuned parameters of the Zhang & Yu (2024) controller for the dawson1994 plant at dt = 0.01 s
 # with the hysteresis quantizer (rho 0.96, u_min 0.99). Found by
-#   python benchmarks/tune_controller.py --out benchmarks/results/tune --write-configs
-# (search log and scores: benchmarks/results/tune/; analysis: docs/REPRODUCTION.md).
+#   python studies/controller_tuning/run.py --out results/controller_tuning --write-configs
+# (search log and scores: results/controller_tuning/; analysis: docs/REPRODUCTION.md).
 # Same structure and networks as configs/controller/paper.yaml; only the constants differ.
 m: 3
 p: 0.003304

@@ -3,7 +3,7 @@
 # clips u there). The analytic controller's first samples reach ~3.5e4 rad/s^3 (56 V) on this
 # plant, so its peaks are cut and its guarantee does not apply; tracking y_r = sin t needs
 # ~5800 rad/s^3 (9.4 V) of feed-forward, well inside the limit.
-# Used by configs/sweeps/rl_experiments.yaml and benchmarks/run_rl_experiments.py (the v0_max rows).
+# Used by studies/rl_baselines/grid.yaml and studies/rl_baselines/summarise.py (the v0_max rows).
 description: "Paper controller on the consistent dawson1994 plant, |v0| <= 24 V"
 env:
   plant: dawson1994

@@ -14,7 +14,7 @@ obs_exclude: [t_over_T]          # time-invariant policy (see agents/learning/tr
 # norm_reward false (it was true): on the RL ids VecNormalize's reward scaling divides every
 # reward by a running return std that the end penalty's returns of about -4000 inflate, and
 # PPO from scratch then stalled (best evaluation return 100 and 50 on seeds 0 and 1, against
-# 190 without it: results/rl/norm_reward/summary.md, bash results/rl/norm_reward/run.sh).
+# 190 without it: results/rl/norm_reward/summary.md, bash studies/rl_reward_normalisation/run.sh).
 normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0, clip_reward: 10.0}
 eval:
   freq: 20000                    # env steps between EvalCallback evaluations (~1 s each: 4000 steps)

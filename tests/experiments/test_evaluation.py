@@ -316,7 +316,8 @@ def test_compare_counts_episodes_ended_at_a_limit(tmp_path: Path) -> None:
 def test_robustness_script(run_yaml: Path, tmp_path: Path) -> None:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("robustness", ROOT / "benchmarks" / "robustness.py")
+    spec = importlib.util.spec_from_file_location(
+        "robustness", ROOT / "studies" / "reproduction" / "robustness.py")
     rob = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(rob)
     assert set(rob.scenarios(load_run_config(run_yaml))) >= {"nominal", "param+-10%", "load dist.",

@@ -1,5 +1,5 @@
 """The float32 observation does not change the digits docs/REPRODUCTION.md reports
-(benchmarks/float64_check.py: the same episode with a float64 loop)."""
+(studies/float64_check/run.py: the same episode with a float64 loop)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from agents.paths import PROJECT_ROOT as ROOT
 
 def _check_module():
     spec = importlib.util.spec_from_file_location("float64_check",
-                                                  ROOT / "benchmarks" / "float64_check.py")
+                                                  ROOT / "studies" / "float64_check" / "run.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

@@ -1,4 +1,4 @@
-"""benchmarks/networks_ablation.py: each variant is what its name says, on a tiny batch."""
+"""studies/networks_ablation/run.py: each variant is what its name says, on a tiny batch."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from agents.run_config import load_run_config, make_env
 @pytest.fixture(scope="module")
 def ablation():
     spec = importlib.util.spec_from_file_location("networks_ablation",
-                                                  ROOT / "benchmarks" / "networks_ablation.py")
+                                                  ROOT / "studies" / "networks_ablation" / "run.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

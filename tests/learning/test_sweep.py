@@ -41,9 +41,9 @@ def _rows(tmp_path):
 
 
 def test_shipped_grids_load():
-    assert len(load_grid(ROOT / "configs/sweeps/verdict.yaml").points) == 55
+    assert len(load_grid(ROOT / "studies/rl_leaderboard/grids/shipped_configs.yaml").points) == 55
     assert len(load_grid(ROOT / "configs/sweeps/tiny.yaml").points) == 5
-    assert len(load_grid(ROOT / "configs/sweeps/rl_experiments.yaml").points) == 63
+    assert len(load_grid(ROOT / "studies/rl_baselines/grid.yaml").points) == 63
 
 
 def test_order_seed_runs_every_configuration_before_the_next_seed(tmp_path):

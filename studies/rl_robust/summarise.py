@@ -1,0 +1,60 @@
+"""Target 3, paired: each Robust-v0 learned model's normalised score against the oracle's on the
+same 20 evaluation episodes (``predef evaluate`` 20 episodes, seed 0, as the report stores them).
+
+    python studies/rl_robust/summarise.py   # -> results/rl/robust_oracle_residual/paired.md
+
+Per model: its IQM, the episodes it scores above the oracle, the median per-episode difference
+and a 95 % bootstrap interval of that median (episodes resampled, 2000 times, seed 0), for the
+residuals on the oracle (robust_oracle_residual, _gentle, _tight) and target 3's
+best from-scratch run (robust_tight ppo_s0).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from agents.experiments.stats import iqm
+
+RL = Path(__file__).resolve().parents[2] / "results" / "rl"
+ORACLE = RL / "analytic" / "QuantizedElectromechRL-Robust-v0" / "oracle" / "evaluation" / "episodes.csv"
+FOLDERS = ("robust_oracle_residual", "robust_oracle_residual_gentle", "robust_oracle_residual_tight")
+
+
+def scores(path: Path) -> tuple[np.ndarray, list[str]]:
+    rows = list(csv.DictReader(path.open()))
+    return np.array([float(r["normalized_score"]) for r in rows]), [r["seed"] for r in rows]
+
+
+def main() -> None:
+    oracle, seeds = scores(ORACLE)
+    models = [RL / "robust_tight" / "RL-Robust-v0" / "ppo_s0"]
+    for folder in FOLDERS:
+        for run in sorted((RL / folder / "RL-Robust-v0").iterdir()):
+            models += [run, run / "best"]
+    lines = ["# Robust-v0: learned models against the oracle on the same episodes", "",
+             "Made by `python studies/rl_robust/summarise.py` from the stored "
+             f"evaluations (20 episodes, seed 0). Oracle IQM {iqm(oracle):.2f}.", "",
+             "| model | IQM score | episodes above the oracle | median difference [95 % CI] "
+             "| worst difference |",
+             "|---|---:|---:|---|---:|"]
+    rng = np.random.default_rng(0)
+    for m in models:
+        s, ss = scores(m / "evaluation" / "episodes.csv")
+        if ss != seeds:
+            raise SystemExit(f"{m}: its evaluation episodes are not the oracle's")
+        d = s - oracle
+        boot = np.median(d[rng.integers(0, d.size, (2000, d.size))], axis=1)
+        lo, hi = np.percentile(boot, [2.5, 97.5])
+        name = str(m.relative_to(RL)).replace("/RL-Robust-v0/", " ")
+        lines.append(f"| {name} | {iqm(s):.2f} | {int((d > 0).sum())} of {d.size} | "
+                     f"{np.median(d):+.3f} [{lo:+.3f}, {hi:+.3f}] | {d.min():+.2f} |")
+    out = RL / "robust_oracle_residual" / "paired.md"
+    out.write_text("\n".join(lines) + "\n")
+    print(out.read_text())
+
+
+if __name__ == "__main__":
+    main()
