@@ -6,7 +6,9 @@ directory below ``DIR``) or an analytic controller (``configs/controller/<name>.
 the task adapter, stored under ``results/rl/analytic/<task>/<name>/``).
 :func:`load_evaluation` reads ``<run>/evaluation/`` (``predef evaluate``: ``EPISODES`` episodes,
 seed ``SEED``) and ``<run>/montecarlo/summary.json`` (``predef montecarlo``: ``MC_STARTS``
-starts), computing and storing a missing one first unless ``compute=False``.
+starts), computing and storing a missing one first unless ``compute=False``. A results folder
+whose per-model files were gathered into tables (:mod:`agents.experiments.stored_runs`) is read
+from those: the same runs, names and numbers.
 Aggregation, tables and figures: :mod:`agents.experiments.report`.
 """
 
@@ -22,11 +24,13 @@ from typing import Any
 
 import numpy as np
 
+from agents.experiments import stored_runs
 from agents.paths import CONFIG_DIR, PROJECT_ROOT, rel_path
 from predef_env.config import ConfigError
 
 __all__ = ["RL_TASKS", "ANALYTIC", "EPISODES", "MC_STARTS", "SEED", "FULL_EPISODE_S", "IAE_CAP",
-           "PolicyRun", "find_runs", "analytic_runs", "load_evaluation", "read_episodes", "eval_curve",
+           "PolicyRun", "find_runs", "analytic_runs", "load_evaluation", "read_episodes",
+           "episodes_from_rows", "eval_curve",
            "short_task", "rel_path"]
 
 RL_TASKS = ("predef_env/QuantizedElectromechRL-v0", "predef_env/QuantizedElectromechRL-Robust-v0")
@@ -49,6 +53,7 @@ class PolicyRun:
     budget: int | None = None
     timesteps: int | None = None
     stopped_by: str | None = None
+    store: stored_runs.StoredRuns | None = None  # the gathered tables that hold its files
 
     @property
     def learned(self) -> bool:
@@ -92,8 +97,6 @@ def _best_model_dir(run_dir: Path) -> Path | None:
 
 def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
     """Learned runs of each ``results`` folder (its results.csv, else the run dirs below it)."""
-    import yaml
-
     runs = []
     folders = list(map(Path, results))
     for folder in folders:
@@ -103,36 +106,51 @@ def find_runs(results: Sequence[str | Path]) -> list[PolicyRun]:
     # (verdict2)"), so that the same grid point of two studies stays two rows
     tagged = sum((f / "results.csv").exists() for f in folders) > 1
     for folder in folders:
+        store = stored_runs.open_stored(folder)
         table = folder / "results.csv"
         if table.exists():
             with table.open() as fh:
                 for row in csv.DictReader(fh):
                     run_dir = PROJECT_ROOT / row["run_dir"]
-                    s = _train_summary(run_dir)
+                    s = store.train_summary(run_dir) if store else _train_summary(run_dir)
                     agent = f"{row['agent']} ({folder.name})" if tagged else row["agent"]
                     runs.append(PolicyRun(row["task"], agent, int(row["seed"]), run_dir,
                                           str(run_dir), None, int(row["budget"]),
-                                          int(row["timesteps"]), s.get("stopped_by")))
-                    best = _best_model_dir(run_dir)
+                                          int(row["timesteps"]), s.get("stopped_by"), store))
+                    best = (run_dir / "best" if store.has_file(run_dir, "best_model.zip") else None
+                            ) if store else _best_model_dir(run_dir)
                     if best is not None:  # the EvalCallback's best model, a row of its own
                         runs.append(dataclasses.replace(runs[-1], agent=f"{agent} [best]",
                                                         run_dir=best, policy_spec=str(best)))
             continue
         # outside a sweep table every run is its own row, named by its budget and folder
-        for cfg_file in sorted(folder.rglob("resolved_config.yaml")):
-            run_dir = cfg_file.parent
-            if not (run_dir / "model.zip").exists():
-                continue
-            resolved = yaml.safe_load(cfg_file.read_text())
+        for run_dir, resolved in _resolved_configs(folder, store):
             task = (resolved.get("run_config_resolved") or {}).get("env_id")
             if task not in RL_TASKS:
                 continue
-            s = _train_summary(run_dir)
+            s = store.train_summary(run_dir) if store else _train_summary(run_dir)
             name = f"{_agent_name(resolved)}@{int(resolved['timesteps']) // 1000}k:{run_dir.name}"
             runs.append(PolicyRun(task, name, int(resolved["seed"]), run_dir,
                                   str(run_dir), None, int(resolved["timesteps"]),
-                                  s.get("timesteps"), s.get("stopped_by")))
+                                  s.get("timesteps"), s.get("stopped_by"), store))
     return runs
+
+
+def _resolved_configs(folder: Path, store: stored_runs.StoredRuns | None):
+    """(run dir, resolved config) of every model folder below ``folder`` holding a model.zip
+    and a resolved_config.yaml, in the order of the sorted config paths."""
+    import yaml
+
+    if store is not None:
+        found = [(folder / d / "resolved_config.yaml", d) for d in store.dirs()
+                 if store.has_file(d, "resolved_config.yaml")]
+        for cfg_file, d in sorted(found):
+            if store.has_file(d, "model.zip"):
+                yield cfg_file.parent, store.resolved_config(d)
+        return
+    for cfg_file in sorted(folder.rglob("resolved_config.yaml")):
+        if (cfg_file.parent / "model.zip").exists():
+            yield cfg_file.parent, yaml.safe_load(cfg_file.read_text())
 
 
 def analytic_runs(root: str | Path, tasks: Sequence[str] = RL_TASKS) -> list[PolicyRun]:
@@ -145,8 +163,13 @@ def analytic_runs(root: str | Path, tasks: Sequence[str] = RL_TASKS) -> list[Pol
 
 
 def read_episodes(path: Path) -> dict[str, np.ndarray]:
+    """The report's columns of an ``episodes.csv`` (``predef evaluate``) as float arrays."""
     with path.open() as fh:
-        rows = list(csv.DictReader(fh))
+        return episodes_from_rows(list(csv.DictReader(fh)))
+
+
+def episodes_from_rows(rows: Sequence[dict[str, str]]) -> dict[str, np.ndarray]:
+    """The report's columns of episode rows as written (strings; booleans 1/0, "" NaN)."""
     keys = ("return", "normalized_score", "iae", "max_abs_error_after_T", "settled_by_T", "duration")
     out = {}
     for k in keys:
@@ -165,6 +188,9 @@ def load_evaluation(run: PolicyRun, compute: bool = True) -> dict[str, Any]:
     from agents.outputs import read_json
 
     ev_dir, mc_dir = run.run_dir / "evaluation", run.run_dir / "montecarlo"
+    stored = _stored_evaluation(run)
+    if stored is not None:
+        return stored
     if not (ev_dir / "episodes.csv").exists():
         if not compute:
             raise ConfigError(f"{rel_path(ev_dir)} is missing (run without --no-compute to make it)")
@@ -175,12 +201,25 @@ def load_evaluation(run: PolicyRun, compute: bool = True) -> dict[str, Any]:
             raise ConfigError(f"{rel_path(mc_dir)} is missing (run without --no-compute to make it)")
         montecarlo(run.run_config, n=MC_STARTS, seed=SEED, out=mc_dir, policy_spec=run.policy_spec,
                    plots=False, overwrite=True)
-    mc = read_json(mc_dir / "summary.json")
-    ts = np.array(mc["settling_times"], dtype=float)
-    maxerr = np.array(mc["max_abs_error_after_T"], dtype=float)
+    return _evaluation(run, read_json(mc_dir / "summary.json"), read_episodes(ev_dir / "episodes.csv"))
+
+
+def _stored_evaluation(run: PolicyRun) -> dict[str, Any] | None:
+    """``load_evaluation`` from the gathered tables (None where they do not hold both parts:
+    the files are read, or computed, as for a folder that was never gathered)."""
+    if run.store is None or run.run_dir not in run.store:
+        return None
+    mc, rows = run.store.montecarlo(run.run_dir), run.store.episode_rows(run.run_dir)
+    if mc is None or rows is None:
+        return None
+    return _evaluation(run, mc, episodes_from_rows(rows))
+
+
+def _evaluation(run: PolicyRun, mc: dict[str, Any], episodes: dict[str, np.ndarray]) -> dict[str, Any]:
     from predef_env import normalized_score
 
-    episodes = read_episodes(ev_dir / "episodes.csv")
+    ts = np.array(mc["settling_times"], dtype=float)
+    maxerr = np.array(mc["max_abs_error_after_T"], dtype=float)
     # from the stored returns and today's reference returns (a new anchor needs no re-evaluation)
     episodes["normalized_score"] = np.array([normalized_score(run.task, r) for r in episodes["return"]])
     return {"episodes": episodes,
@@ -192,7 +231,14 @@ def eval_curve(run: PolicyRun) -> tuple[np.ndarray, np.ndarray] | None:
     from predef_env import normalized_score
 
     f = run.run_dir / "evaluations.npz"
-    if not run.learned or not f.exists():
+    if not run.learned:
         return None
-    d = np.load(f)
+    if run.store is not None and run.run_dir in run.store and not f.exists():
+        d = run.store.curve(run.run_dir)
+        if d is None:
+            return None
+    elif not f.exists():
+        return None
+    else:
+        d = np.load(f)
     return d["timesteps"], np.array([normalized_score(run.task, r) for r in d["results"].mean(axis=1)])

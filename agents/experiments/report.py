@@ -24,7 +24,9 @@ profiles, learning curves with IQM bands) and, in ``OUT/RL_RESULTS.md``, the par
 with ``--targets FILE``, the verdicts of a study's targets: :func:`load_targets`);
 ``--best DIR`` copies each task's best learned run (fewest evaluation episodes ended
 early, then the largest fraction of Monte Carlo starts run to the end, then the highest mean
-normalised score: :func:`_best_key`) to ``DIR/<task>/`` with its evaluation.
+normalised score: :func:`_best_key`) to ``DIR/<task>/``: its model directory, once
+(``source.json`` names the run directory and which model, so an unchanged best keeps its
+files), and its evaluation.
 Statistics: :mod:`agents.experiments.stats`.
 """
 
@@ -216,7 +218,34 @@ def _best_key(e: dict) -> tuple[int, float, float]:
             float(np.mean(e["episodes"]["normalized_score"])))
 
 
+def _model_source(run: PolicyRun) -> dict[str, str]:
+    """``{"dir": RUN, "which": "best"|"final"}``: the run directory and which of its models (a
+    best/ folder is the EvalCallback's best model of the run above it)."""
+    if run.run_dir.name == "best":
+        return {"dir": rel_path(run.run_dir.parent), "which": "best"}
+    return {"dir": rel_path(run.run_dir), "which": "final"}
+
+
+def _model_files(run: PolicyRun) -> list[tuple[Path, str]]:
+    """(stored file, name in a model directory) of the run's model; missing ones left out."""
+    src = _model_source(run)
+    root = PROJECT_ROOT / src["dir"]
+    files = [(run.run_dir / n, n) for n in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml",
+                                            "train_summary.json", "evaluations.npz")]
+    if src["which"] == "best":  # the run's own files when its best/ copy is not stored
+        files += [(root / "best_model.zip", "model.zip"),
+                  (root / "vecnormalize_best.pkl", "vecnormalize.pkl"),
+                  (root / "resolved_config.yaml", "resolved_config.yaml")]
+    out: dict[str, Path] = {}
+    for f, name in files:
+        if name not in out and f.exists():
+            out[name] = f
+    return [(f, n) for n, f in out.items()]
+
+
 def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
+    from agents.outputs import read_json, write_json
+
     lines = []
     for task in RL_TASKS:
         cands = [_best_key(e) + (run,) for r in rows if r.task == task and r.learned
@@ -226,15 +255,27 @@ def _copy_best(rows: list[Row], st: dict, best_root: Path) -> list[str]:
             continue
         neg_ended, mc_full, score, run = max(cands, key=lambda c: c[:3])
         dest = best_root / short_task(task)
-        if dest.exists():
-            shutil.rmtree(dest)
-        dest.mkdir(parents=True)
-        for name in ("model.zip", "vecnormalize.pkl", "resolved_config.yaml", "train_summary.json",
-                     "evaluations.npz"):
-            if (run.run_dir / name).exists():
-                shutil.copy2(run.run_dir / name, dest / name)
+        source = _model_source(run)
+        same = (dest / "source.json").is_file() and read_json(dest / "source.json") == source \
+            and (dest / "model.zip").is_file()
+        if not same:  # a new best model: its files, as one model directory
+            files = _model_files(run)
+            if "model.zip" not in {n for _, n in files}:
+                raise ConfigError(f"the best learned run of {short_task(task)}, {rel_path(run.run_dir)}, "
+                                  "has no stored model to copy to --best")
+            if dest.exists():
+                shutil.rmtree(dest)
+            dest.mkdir(parents=True)
+            for f, name in files:
+                shutil.copy2(f, dest / name)
         for sub in ("evaluation", "montecarlo"):
-            shutil.copytree(run.run_dir / sub, dest / sub)
+            if (dest / sub).exists():
+                shutil.rmtree(dest / sub)
+            if (run.run_dir / sub).is_dir():
+                shutil.copytree(run.run_dir / sub, dest / sub)
+        if not (dest / "evaluation").is_dir() and run.store is not None:  # from the gathered table
+            run.store.write_episodes(run.run_dir, dest / "evaluation" / "episodes.csv")
+        write_json(source, dest / "source.json")
         lines.append(f"* {short_task(task)}: `{rel_path(dest)}` = `{rel_path(run.run_dir)}` "
                      f"({run.agent}, seed "
                      f"{run.seed}, {run.timesteps} env steps of a {run.budget} budget), mean "

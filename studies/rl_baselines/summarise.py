@@ -12,7 +12,9 @@ where it stopped and ``predef sweep --grid ... --status`` says what is left. ``e
 evaluates every finished run (and its EvalCallback-best model, ``<run>/best/``) in this process,
 skipping those already evaluated; ``report`` copies the small files (final model + VecNormalize
 if < 2 MB, configs, summaries, EvalCallback logs) to ``results/rl/`` and writes
-``results/rl/table.md``, ``summary.csv`` and learning curves.
+``results/rl/table.md``, ``summary.csv`` and learning curves. Without ``runs/rl/`` (a fresh
+clone) ``report`` reads the same numbers from ``results/rl/<condition>/``'s gathered tables
+(:mod:`agents.experiments.stored_runs`) and copies nothing.
 """
 
 from __future__ import annotations
@@ -172,7 +174,37 @@ METRICS = [  # (column, source, key): eval = predef evaluate summary mean; mc = 
 
 
 def _load(path: Path) -> dict | None:
-    return read_json(path) if path.is_file() else None
+    """A summary under RUNS: the file, else the same record from results/rl/'s tables."""
+    if path.is_file():
+        return read_json(path)
+    from agents.experiments.stored_runs import open_stored
+
+    rel = path.relative_to(RUNS).parts
+    store = open_stored(RESULTS / rel[0])
+    sub = [i for i, part in enumerate(rel) if part in ("eval", "mc", "train_summary.json")]
+    if store is None or not sub:
+        return None
+    key = "/".join(rel[1:sub[0]])
+    if key not in store:
+        return None
+    if rel[sub[0]] == "eval":
+        return store.evaluation_summary(key)
+    if rel[sub[0]] == "mc":
+        return store.montecarlo(key)
+    return store.train_summary(key) or None
+
+
+def _curve(run_out: Path) -> dict | None:
+    """A run's evaluations.npz: the file under RUNS, else results/rl/'s tables."""
+    f = run_out / "evaluations.npz"
+    if f.is_file():
+        return np.load(f)
+    from agents.experiments.stored_runs import open_stored
+
+    rel = run_out.relative_to(RUNS).parts
+    store = open_stored(RESULTS / rel[0])
+    key = "/".join(rel[1:])
+    return store.curve(key) if store is not None and key in store else None
 
 
 def _row_values(out: Path, train_dir: Path | None = None) -> dict[str, float] | None:
@@ -215,7 +247,8 @@ def do_report() -> None:
             if vals is not None:
                 groups[label] = [vals]
                 order.append(label)
-                _copy_small(RUNS / cond / label, RESULTS / cond / label)
+                if RUNS.is_dir():
+                    _copy_small(RUNS / cond / label, RESULTS / cond / label)
         for r in runs():
             if r.condition != cond:
                 continue
@@ -230,7 +263,8 @@ def do_report() -> None:
                 groups[agent].append(vals)
                 csv_rows.append({"condition": cond, "agent": r.agent, "model": which, "seed": r.seed,
                                  **vals})
-                _copy_small(out, RESULTS / cond / r.name / ("" if which == "final" else "best"))
+                if RUNS.is_dir():
+                    _copy_small(out, RESULTS / cond / r.name / ("" if which == "final" else "best"))
         ref = {k: groups[k][0]["IAE (rad s)"] for k in ("analytic", "analytic_tuned") if k in groups}
         for agent in order:
             vs = groups[agent]
@@ -296,9 +330,8 @@ def _learning_curves(cond: str) -> None:
 
     agents: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for r in runs():
-        f = r.out / "evaluations.npz"
-        if r.condition == cond and f.is_file():
-            d = np.load(f)
+        d = _curve(r.out) if r.condition == cond else None
+        if d is not None:
             agents.setdefault(r.agent, []).append((d["timesteps"], d["results"].mean(axis=1)))
     if not agents:
         return

@@ -4,20 +4,21 @@
 
 Replays the best model of results/rl/precision/RL-v0/ppo_s2 (results/rl/best/QuantizedElectromechRL-v0
 at the end of session 4) on RL-v0 from every Monte Carlo start it did not settle (its stored
-``montecarlo/``: ``predef montecarlo --n 1000 --seed 0``) and records, per episode, when it ended,
-which constraint ended it (RL-v0 ends an episode beyond 4.8 A or 26.7 rad/s), the largest speed
-|x2| and the supply fraction |a| of the last action.
+Monte Carlo, ``predef montecarlo --n 1000 --seed 0``, in the folder's tables) and records, per
+episode, when it ended, which constraint ended it (RL-v0 ends an episode beyond 4.8 A or
+26.7 rad/s), the largest speed |x2| and the supply fraction |a| of the last action.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import predef_env  # noqa: F401  (registers the ids)
+from agents.experiments.montecarlo import montecarlo_start_states
+from agents.experiments.stored_runs import open_stored
 from agents.learning.loader import load_policy_dir
 
 HERE = Path(__file__).resolve().parents[2] / "results" / "rl" / "precision"
@@ -42,9 +43,9 @@ def replay(env, policy, x0: np.ndarray) -> dict:
 
 
 def main() -> None:
-    mc = json.loads((RUN / "best" / "montecarlo" / "summary.json").read_text())
-    x0s = np.load(RUN / "best" / "montecarlo" / "start_states.npy")[:, :3]
-    settled = np.array(mc["settling_times"], dtype=float) <= float(mc["predefined_time"])
+    mc = open_stored(HERE).montecarlo("RL-v0/ppo_s2/best")  # its stored Monte Carlo
+    x0s = montecarlo_start_states(int(mc["n"]), int(mc["seed"]))[0]  # the starts it met
+    settled = mc["settling_times"] <= float(mc["predefined_time"])
     env = gym.make("predef_env/QuantizedElectromechRL-v0")
     policy = load_policy_dir(RUN, env, "best")
     rows = [(i, x0s[i], replay(env, policy, x0s[i])) for i in np.flatnonzero(~settled)]

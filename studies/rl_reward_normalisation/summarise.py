@@ -7,9 +7,12 @@ it reached 180 (the oracle's mean reference return is 191.9). Writes summary.md 
 
 from __future__ import annotations
 
+import fnmatch
 from pathlib import Path
 
 import numpy as np
+
+from agents.experiments.stored_runs import open_stored
 
 HERE = Path(__file__).resolve().parents[2] / "results" / "rl" / "norm_reward"
 VARIANTS = {"norm": "VecNormalize norm_reward true, clip_reward 10 (configs/train/ppo.yaml)",
@@ -23,15 +26,15 @@ def main() -> None:
              "steps, 5 held-out episodes).", "",
              "| variant | seed | best eval return | at step | last eval return | first step >= 180 |",
              "|---|---:|---:|---:|---:|---:|"]
+    store = open_stored(HERE)
     for v, what in VARIANTS.items():
-        for run in sorted(HERE.glob(f"{v}_s*")):
-            f = run / "evaluations.npz"
-            if not f.exists():
+        for run in fnmatch.filter([k for k in store.dirs() if "/" not in k], f"{v}_s*"):
+            d = store.curve(run)
+            if d is None:
                 continue
-            d = np.load(f)
             r, t = d["results"].mean(axis=1), d["timesteps"]
             hit = t[np.argmax(r >= 180)] if (r >= 180).any() else None
-            lines.append(f"| {what} | {run.name.split('_s')[-1]} | {r.max():.1f} | {t[r.argmax()]} | "
+            lines.append(f"| {what} | {run.split('_s')[-1]} | {r.max():.1f} | {t[r.argmax()]} | "
                          f"{r[-1]:.1f} | {hit if hit is not None else 'never'} |")
     (HERE / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -17,23 +17,24 @@ from pathlib import Path
 import numpy as np
 
 from agents.experiments.stats import iqm
+from agents.experiments.stored_runs import open_stored
 
 RL = Path(__file__).resolve().parents[2] / "results" / "rl"
 ORACLE = RL / "analytic" / "QuantizedElectromechRL-Robust-v0" / "oracle" / "evaluation" / "episodes.csv"
 FOLDERS = ("robust_oracle_residual", "robust_oracle_residual_gentle", "robust_oracle_residual_tight")
 
 
-def scores(path: Path) -> tuple[np.ndarray, list[str]]:
-    rows = list(csv.DictReader(path.open()))
+def scores(rows: list[dict[str, str]]) -> tuple[np.ndarray, list[str]]:
     return np.array([float(r["normalized_score"]) for r in rows]), [r["seed"] for r in rows]
 
 
 def main() -> None:
-    oracle, seeds = scores(ORACLE)
-    models = [RL / "robust_tight" / "RL-Robust-v0" / "ppo_s0"]
-    for folder in FOLDERS:
-        for run in sorted((RL / folder / "RL-Robust-v0").iterdir()):
-            models += [run, run / "best"]
+    oracle, seeds = scores(list(csv.DictReader(ORACLE.open())))
+    models = [("robust_tight", "RL-Robust-v0/ppo_s0")]
+    for folder in FOLDERS:  # each run of the folder, final and best model
+        for run in sorted({k.split("/")[1] for k in open_stored(RL / folder).dirs()
+                           if k.startswith("RL-Robust-v0/")}):
+            models += [(folder, f"RL-Robust-v0/{run}"), (folder, f"RL-Robust-v0/{run}/best")]
     lines = ["# Robust-v0: learned models against the oracle on the same episodes", "",
              "Made by `python studies/rl_robust/summarise.py` from the stored "
              f"evaluations (20 episodes, seed 0). Oracle IQM {iqm(oracle):.2f}.", "",
@@ -41,14 +42,14 @@ def main() -> None:
              "| worst difference |",
              "|---|---:|---:|---|---:|"]
     rng = np.random.default_rng(0)
-    for m in models:
-        s, ss = scores(m / "evaluation" / "episodes.csv")
+    for folder, key in models:
+        s, ss = scores(open_stored(RL / folder).episode_rows(key))
         if ss != seeds:
-            raise SystemExit(f"{m}: its evaluation episodes are not the oracle's")
+            raise SystemExit(f"{folder}/{key}: its evaluation episodes are not the oracle's")
         d = s - oracle
         boot = np.median(d[rng.integers(0, d.size, (2000, d.size))], axis=1)
         lo, hi = np.percentile(boot, [2.5, 97.5])
-        name = str(m.relative_to(RL)).replace("/RL-Robust-v0/", " ")
+        name = f"{folder}/{key}".replace("/RL-Robust-v0/", " ")
         lines.append(f"| {name} | {iqm(s):.2f} | {int((d > 0).sum())} of {d.size} | "
                      f"{np.median(d):+.3f} [{lo:+.3f}, {hi:+.3f}] | {d.min():+.2f} |")
     out = RL / "robust_oracle_residual" / "paired.md"

@@ -5,7 +5,7 @@
 For each study: trials complete / pruned / failed, the best value (the mean return of the last
 evaluation, 5 episodes) and the trial that reached it, the best-so-far after each quarter of the
 trials (has it stopped moving?), and the shipped config's value at the same env step and seed:
-the grid's seed-0 point (results/rl/verdict2/<task>/<agent>_s0/evaluations.npz) was trained with
+the grid's seed-0 point (results/rl/verdict2, its <task>/<agent>_s0 curve) was trained with
 the same seed, settings and evaluation episodes.
 """
 
@@ -37,10 +37,13 @@ def load(name: str, task: str = "RL-v0", suffix: str = "rl_v0_i12"):
 
 
 def shipped_value(name: str, budget: int, task: str = "RL-v0") -> float | None:
-    path = GRID / task / f"{name}_s0" / "evaluations.npz"
-    if not path.is_file():
+    from agents.experiments.stored_runs import open_stored  # the grid's gathered tables
+
+    key = f"{task}/{name}_s0"
+    store = open_stored(GRID)
+    data = store.curve(key) if store is not None and key in store else None
+    if data is None:
         return None
-    data = np.load(path)
     hit = np.flatnonzero(data["timesteps"] == budget)
     return float(data["results"][hit[0]].mean()) if hit.size else None
 
