@@ -25,7 +25,7 @@ def _refuse(name: str):
 
 def test_every_committed_json_file_is_strict() -> None:
     files = _committed_json()
-    assert len(files) > 100  # results/, benchmarks/results/, docs/figures/, predef_env/data/
+    assert len(files) > 100  # results/, docs/figures/, predef_env/data/
     bad = []
     for f in files:
         try:

@@ -270,7 +270,7 @@ def _sub(d: Path, names: tuple[str, ...]) -> Path | None:
 
 def portable_value(obj: Any, old_roots: Iterable[str] = ()) -> Any:
     """``obj`` with every absolute path inside one of ``old_roots`` (checkouts of this project
-    elsewhere, e.g. ``/work/main``) or inside this one recorded as
+    elsewhere, e.g. the root of another clone) or inside this one recorded as
     :func:`agents.paths.portable_path` records it (project-relative; ``configs/...``)."""
     roots = [str(PROJECT_ROOT), *old_roots]
     if isinstance(obj, dict):
@@ -430,7 +430,7 @@ def gather(folder: str | os.PathLike, old_roots: Iterable[str] = ()) -> list[Pat
     Args:
         folder: a results folder of trained runs.
         old_roots: absolute roots of other checkouts of this project whose paths the files
-            record (e.g. ``/work/main``); they are stored project-relative.
+            record (e.g. the root of another clone); they are stored project-relative.
 
     Raises:
         ConfigError: a value that does not check, or ``folder`` is not a folder.
