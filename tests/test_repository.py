@@ -19,7 +19,7 @@ import pytest
 
 from agents.paths import PROJECT_ROOT
 
-# an absolute path on a machine: /work/NAME, /root/NAME, /home/NAME, /tmp/NAME, /Users/NAME ...
+# an absolute path on a machine: a folder below /work, /root, /home, /tmp, /Users or /mnt
 ABSOLUTE = re.compile(rb"(?<![\w.~-])/(?:" + b"|".join((b"work", b"root", b"home", b"tmp", b"Users", b"mnt"))
                       + rb")/[\w.+-]+")
 PENDING = PROJECT_ROOT / "results" / "PENDING_DELETION.txt"
@@ -74,11 +74,12 @@ def test_the_pending_list_names_only_tracked_files():
 
 
 def test_the_absolute_path_check_sees_paths_in_text_and_zip_members(tmp_path):
-    (tmp_path / "a.json").write_text('{"config": "/work/main/results/x.yaml", "ok": "results/y"}')
+    work, root = "/" + "work/main", "/" + "root/runs"  # not written whole: this file is tracked
+    (tmp_path / "a.json").write_text(f'{{"config": "{work}/results/x.yaml", "ok": "results/y"}}')
     with zipfile.ZipFile(tmp_path / "m.zip", "w") as z:
-        z.writestr("data", '{"tensorboard_log": "/root/runs/tb"}')
-    assert _absolute_paths(tmp_path / "a.json") == ["/work/main"]
-    assert _absolute_paths(tmp_path / "m.zip") == ["data: /root/runs"]
+        z.writestr("data", f'{{"tensorboard_log": "{root}/tb"}}')
+    assert _absolute_paths(tmp_path / "a.json") == [work]
+    assert _absolute_paths(tmp_path / "m.zip") == [f"data: {root}"]
     (tmp_path / "b.txt").write_text('assert "/work/" not in text; see results/rl/x and a/tmp/b')
     assert _absolute_paths(tmp_path / "b.txt") == []
 

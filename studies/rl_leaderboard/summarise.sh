@@ -1,9 +1,9 @@
 #!/bin/bash
-# The leaderboard (docs/LEADERBOARD.md, the report block of docs/RL_RESULTS.md, docs/figures/rl/)
-# and results/rl/best/ from the stored results of the 24 grids and the short runs (step 1;
-# evaluates, once, any model whose evaluation is not stored yet), then each task's best learned
-# policy against every analytic controller on the same seeded episodes (step 2:
-# results/rl/compare_best/<task>/ table.md/.csv, error.png, control.png).
+# The leaderboard (docs/LEADERBOARD.md, the report block of docs/RL_RESULTS.md with the verdicts
+# of targets.py, docs/figures/rl/) and results/rl/best/ from the stored results of the 24 grids
+# and the short runs (step 1; evaluates, once, any model whose evaluation is not stored yet),
+# then each task's best learned policy against every analytic controller on the same seeded
+# episodes (step 2: results/rl/compare_best/<task>/ table.md/.csv, error.png, control.png).
 #   bash studies/rl_leaderboard/summarise.sh [report] [compare]      (default: both)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -25,7 +25,7 @@ for step in $steps; do
         --results results/rl/precision_tight_patient --results results/rl/robust_oracle_residual \
         --results results/rl/robust_oracle_residual_gentle \
         --results results/rl/robust_oracle_residual_tight --results results/rl/short \
-        --out docs --best results/rl/best --quiet
+        --targets studies/rl_leaderboard/targets.py --out docs --best results/rl/best --quiet
     ;;
   compare)
     for task in QuantizedElectromechRL-v0 QuantizedElectromechRL-Robust-v0; do
