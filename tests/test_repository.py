@@ -23,8 +23,8 @@ from agents.paths import PROJECT_ROOT
 ABSOLUTE = re.compile(rb"(?<![\w.~-])/(?:" + b"|".join((b"work", b"root", b"home", b"tmp", b"Users", b"mnt"))
                       + rb")/[\w.+-]+")
 PENDING = PROJECT_ROOT / "results" / "PENDING_DELETION.txt"
-# results/ now: 947 tracked files, 193.3 MB, of which the 427 pending model files are 172.9 MB
-# and the data the docs cite (tables, summaries, figures, 5 models) 20.4 MB. The next commits
+# results/ now: 957 tracked files, 193.5 MB, of which the 427 pending model files are 172.9 MB
+# and the data the docs cite (tables, summaries, figures, 5 models) 20.6 MB. The next commits
 # delete the pending files: then MAX_RESULTS_MB comes down to 40.
 MAX_RESULTS_FILES = 1000
 MAX_RESULTS_MB = 195.0
