@@ -216,11 +216,14 @@ class DiscreteFeedbackLinearization(ElectromechController):
         qr = xr3_dot + self.c * y1 + self.r * xr3
         return np.stack([y0, y1, xr3], axis=1), qr
 
-    def gains(self, x: np.ndarray, xr: np.ndarray) -> np.ndarray:
+    def gains(self, x: np.ndarray, xr: np.ndarray,
+              char_poly: np.ndarray | None = None) -> np.ndarray:
         """K_k (n, 3 or 4) placing the poles of the sampled error loop at z_poles (Ackermann).
 
         The error model is (A_k, Bd) (see the class docstring), augmented with the error sum
-        sigma_{k+1} = sigma_k + dt eps1_k when ``integral`` is on.
+        sigma_{k+1} = sigma_k + dt eps1_k when ``integral`` is on. ``char_poly`` (n, nz + 1),
+        highest power first with leading 1, places row i's poles at its roots instead (a
+        time-varying gain); None: the configured poles.
         """
         dt, nz = self.dt, len(self.z_poles)
         mu, mur = x[:, 0] + 0.5 * dt * x[:, 1], xr[:, 0] + 0.5 * dt * xr[:, 1]
@@ -233,13 +236,15 @@ class DiscreteFeedbackLinearization(ElectromechController):
             Ak[:, 3, 0], Ak[:, 3, 3] = dt, 1.0
         B = np.zeros(nz)
         B[:3] = self.Bd
+        cp = (np.broadcast_to(self.char_poly, (n, nz + 1)) if char_poly is None
+              else np.asarray(char_poly, dtype=float))
         # Controllability columns A^i B and phi(A) = sum_i c_i A^i (c_nz = 1), in one pass.
         cols, power = [], np.broadcast_to(np.eye(nz), Ak.shape)
-        phi = self.char_poly[nz] * power
+        phi = cp[:, nz, None, None] * power
         for i in range(1, nz + 1):
             cols.append(power @ B)
             power = power @ Ak
-            phi = phi + self.char_poly[nz - i] * power
+            phi = phi + cp[:, nz - i, None, None] * power
         C = np.stack(cols, axis=2)  # (n, nz, nz)
         e_last = np.zeros((n, nz, 1))
         e_last[:, -1, 0] = 1.0
@@ -254,16 +259,26 @@ class DiscreteFeedbackLinearization(ElectromechController):
         Reads x = obs[0:3], y_r..y_r^(3) = obs[3:7] and, for the quantizer error feedback,
         the held Q(u_{k-1}) = obs[9].
         """
-        cfg = self.config
         obs, single = batch_obs(observation, 3)
+        return float32_action(self.command(obs, obs[:, 3:7], episode_start), single), state
+
+    def command(self, obs: np.ndarray, yr: np.ndarray, episode_start: np.ndarray | None = None,
+                char_poly: np.ndarray | None = None) -> np.ndarray:
+        """u (n,) in rad/s^3 tracking ``yr`` (n, 4) = y_r..y_r''' from raw observations (n, obs_dim).
+
+        The law of :meth:`predict` with the reference given apart from the observation (a
+        shaped reference) and, optionally, per-row closed-loop poles (``char_poly``, see
+        :meth:`gains`). Advances the per-row state (q_r and u of this period, the error sum).
+        """
+        cfg = self.config
         st = self._rows(obs.shape[0], episode_start)
         started = st["started"]
-        x, yr = obs[:, 0:3], obs[:, 3:7]
+        x = obs[:, 0:3]
         xr, qr = self.reference_state(yr)
         slope = np.where(started, (qr - st["q_prev"]) / self.dt, 0.0)
         q_ff = qr + self.beta * slope
         err = x - xr
-        K = self.gains(x, xr)
+        K = self.gains(x, xr, char_poly)
         u = q_ff - np.einsum("ni,ni->n", K[:, :3], err)
         if cfg.integral:
             u = u - K[:, 3] * st["sigma"]
@@ -285,4 +300,4 @@ class DiscreteFeedbackLinearization(ElectromechController):
         st["q_prev"][:] = qr
         st["u_prev"][:] = u
         started[:] = True
-        return float32_action(u, single), state
+        return u
