@@ -19,6 +19,7 @@ from agents.control.classical import ClassicalBackstepping
 from agents.control.mpc import MPCController
 from agents.control.oracle import DiscreteFeedbackLinearization
 from agents.control.pid import CascadedPID
+from agents.control.prescribed_time import PrescribedTimeTracking
 from predef_env.config import ConfigError, check_choice
 
 __all__ = ["CONTROLLER_KINDS", "DEFAULT_KIND", "build_controller"]
@@ -27,7 +28,7 @@ __all__ = ["CONTROLLER_KINDS", "DEFAULT_KIND", "build_controller"]
 CONTROLLER_KINDS: dict[str, type] = {
     cls.kind: cls
     for cls in (PredefinedTimeBackstepping, ClassicalBackstepping, CascadedPID,
-                DiscreteFeedbackLinearization, MPCController)
+                DiscreteFeedbackLinearization, MPCController, PrescribedTimeTracking)
 }
 DEFAULT_KIND = PredefinedTimeBackstepping.kind
 

@@ -6,8 +6,8 @@
 that module is missing), on :class:`SerialVectorEnv` over N single environments. It
 returns a :class:`BatchResult`: per run the settling time (s), max |e| after T_j (rad),
 IAE (rad s), peak |u| (rad/s^3), control energy ((rad/s^3)^2 s), quantizer switches and
-the divergence flag, plus the error trace e (N, n_steps) (rad), and an optimising
-policy's ``solver_stats`` (:func:`solver_stats`: the MPC's counts).
+the divergence and ended-early flags, plus the error trace e (N, n_steps) (rad), and an
+optimising policy's ``solver_stats`` (:func:`solver_stats`: the MPC's counts).
 """
 
 from __future__ import annotations
@@ -96,7 +96,9 @@ class BatchResult:
 
     ``settling_time`` (n,) s (inf: never settles in the band), ``max_abs_error_after_T`` (n,)
     rad, ``iae`` (n,) rad s, ``peak_abs_u`` (n,) rad/s^3, ``control_energy`` (n,)
-    (rad/s^3)^2 s, ``quantizer_switches`` (n,), ``diverged`` (n,) bool, ``t`` (n_steps,) s,
+    (rad/s^3)^2 s, ``quantizer_switches`` (n,), ``diverged`` (n,) bool, ``ended_early`` (n,)
+    bool (the episode ended before t_final: at a physical limit of an RL id or by
+    divergence; its e is inf from then on, so it does not settle), ``t`` (n_steps,) s,
     ``e`` (n, n_steps) rad (the error after each step; inf after a run diverged), plus the
     backend used (``vector`` or ``serial``), the wall time of the loop (s) and the policy's
     ``solver_stats`` (:func:`solver_stats`; None for most).
@@ -109,6 +111,7 @@ class BatchResult:
     control_energy: np.ndarray
     quantizer_switches: np.ndarray
     diverged: np.ndarray
+    ended_early: np.ndarray
     t: np.ndarray
     e: np.ndarray
     backend: str
@@ -160,6 +163,7 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
     q_prev = None
     alive = np.ones(n, dtype=bool)
     diverged = np.zeros(n, dtype=bool)
+    ended_early = np.zeros(n, dtype=bool)
     state = None
     levels = getattr(env1.quantizer, "has_levels", True)  # no quantizer: no switches
     from agents.progress import progress_bar  # noqa: PLC0415
@@ -182,7 +186,9 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
                 switches += alive & (q != q_prev) & levels
             q_prev = q
             diverged |= alive & np.asarray(infos["diverged"], dtype=bool)
-            alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))
+            done = np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool)
+            ended_early |= alive & done & (k < n_steps - 1)
+            alive &= ~done
             if not alive.any():
                 break
     wall = time.perf_counter() - t0
@@ -196,7 +202,8 @@ def run_batch(run_cfg: RunConfig, x0: np.ndarray, eta_hat0: np.ndarray | None = 
         max_abs_error_after_T=absE[:, after].max(axis=1) if after.any() else np.full(n, np.nan),
         iae=np.where(diverged, np.inf, np.sum(np.where(np.isfinite(absE), absE, 0.0), axis=1) * dt),
         peak_abs_u=peak, control_energy=energy, quantizer_switches=switches, diverged=diverged,
-        t=t, e=E, backend=backend, wall_s=wall, solver_stats=solver_stats(policy))
+        ended_early=ended_early, t=t, e=E, backend=backend, wall_s=wall,
+        solver_stats=solver_stats(policy))
 
 
 def run_episodes_batched(run_cfg: RunConfig, policy: Any, seeds: Sequence[int],

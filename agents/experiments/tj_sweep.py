@@ -42,7 +42,8 @@ from agents.provenance import portable_values
 from agents.run_config import RunConfig, controller_dict, load_run_config, make_env
 from predef_env.config import ConfigError
 
-__all__ = ["sweep_tj", "check_tj_values", "tj_markdown", "HOLDS", "TABLE_COLUMNS"]
+__all__ = ["sweep_tj", "check_tj_values", "tj_markdown", "HOLDS", "TABLE_COLUMNS",
+           "MIN_TIME_COLUMNS", "TJ_KINDS"]
 
 HOLDS = ("p", "pT")
 
@@ -61,6 +62,16 @@ TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("peak|u| max [rad/s^3]", "peak_u_max", ".3g"),
     ("peak|v0| max [V]", "peak_v0_max", ".3g"),
     ("diverged", "diverged", "d"),
+    ("ended early", "ended_early", "d"),
+)
+
+# Columns added by ``min_time=True`` (T_min of each start: :mod:`agents.experiments.min_time`).
+MIN_TIME_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("T_min max [s]", "T_min_max", ".3g"),
+    ("T_s/T_min median", "ratio_min_median", ".3g"),
+    ("T_s < T_min - dt", "below_T_min", "d"),
+    ("starts T_min<=0.8T_j", "feasible_08", "d"),
+    ("of those settled by T_j", "settled_feasible_08", ".1%"),
 )
 
 
@@ -82,17 +93,26 @@ def check_tj_values(tj: Sequence[float]) -> list[float]:
     return out
 
 
-def _design_pT(run_cfg: RunConfig) -> tuple[float, float]:
-    """(p, T_j) of the run config's predefined-time controller (ConfigError for other kinds)."""
+# Controller kinds whose design takes T_j: the paper's (p, T_j) and the prescribed-time one.
+TJ_KINDS = ("predefined_time", "prescribed_time")
+
+
+def _design_pT(run_cfg: RunConfig, env_T: float) -> tuple[str, float, float]:
+    """(kind, p, T_j) of the run config's controller (p NaN for the prescribed-time kind,
+    whose T_j ``env`` is the environment's ``env_T``); ConfigError for other kinds."""
     from agents.control.backstepping import BacksteppingConfig  # noqa: PLC0415
+    from agents.control.prescribed_time import PrescribedTimeConfig  # noqa: PLC0415
 
     data = dict(controller_dict(run_cfg))
     kind = data.pop("kind", "predefined_time")
-    if kind != "predefined_time":
-        raise ConfigError(f"sweep-tj needs a predefined-time controller (kind predefined_time); "
-                          f"the run config's controller has kind {kind!r}")
+    if kind not in TJ_KINDS:
+        raise ConfigError(f"sweep-tj needs a controller whose design takes T_j (kind one of "
+                          f"{list(TJ_KINDS)}); the run config's controller has kind {kind!r}")
+    if kind == "prescribed_time":
+        tj = PrescribedTimeConfig.from_dict(data).predefined_time
+        return kind, math.nan, env_T if tj == "env" else tj
     cfg = BacksteppingConfig.from_dict(data)
-    return cfg.p, cfg.predefined_time
+    return kind, cfg.p, cfg.predefined_time
 
 
 def _fmt(v: Any, f: str) -> str:
@@ -111,7 +131,8 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
              norm_range: tuple[float, float] = NORM_RANGE,
              eta_range: tuple[float, float] | None = ETA_RANGE,
              vector: str = "auto", plots: bool = True,
-             dt: float | None = None, overwrite: bool = False) -> list[dict[str, Any]]:
+             dt: float | None = None, overwrite: bool = False,
+             min_time: bool = False) -> list[dict[str, Any]]:
     """Monte Carlo of the run config's controller at each predefined time in ``tj``.
 
     Args:
@@ -128,9 +149,16 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
         dt: control period (s) of environment and controller (None: the run config's).
         overwrite: replace an ``out`` that holds files (else refused before any run);
             written through :func:`agents.outputs.run_directory`.
+        min_time: also solve each start's minimum settling time T_min
+            (:func:`agents.experiments.min_time.min_times`, the same episodes) and add the
+            columns of :data:`MIN_TIME_COLUMNS`: the gap T_s/T_min, the starts settled
+            faster than physics allows (a check: 0), and of the starts with
+            T_min <= 0.8 T_j (T_j is physically possible with a 20 % margin) the share
+            settled by T_j.
 
     Returns one row per T_j (keys of :data:`TABLE_COLUMNS` plus ``status``, ``n``,
-    ``t_final``, ``T_s`` (every run's settling time)).
+    ``t_final``, ``T_s`` (every run's settling time); with ``min_time`` also the keys of
+    :data:`MIN_TIME_COLUMNS`).
 
     Every argument is checked (ConfigError) before any run starts.
     """
@@ -150,12 +178,23 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
             raise ConfigError(f"dt must be > 0 (s), got {dt!r}")
         run_cfg = run_cfg.with_overrides(env={"dt": float(dt)})
     band = run_cfg.band if band is None else float(band)
-    p0, T0 = _design_pT(run_cfg)
     env0 = make_env(run_cfg)
+    kind, p0, T0 = _design_pT(run_cfg, env0.T)
+    if kind == "prescribed_time":  # a T_j the sampling does not allow is refused before any run
+        from agents.control.prescribed_time import PrescribedTimeConfig  # noqa: PLC0415
+
+        data = {k: v for k, v in controller_dict(run_cfg).items() if k != "kind"}
+        for T in values:
+            PrescribedTimeConfig.from_dict({**data, "dt": env0.dt, "predefined_time": T})
     t_final0 = env0.n_steps * env0.dt
     to_volt = getattr(env0.plant, "voltage_from_u", None)
     x0, eta0 = montecarlo_start_states(int(n), seed, env0.order, norm_range, eta_range)
     seeds = episode_seeds(seed, int(n))
+    tmin = None
+    if min_time:
+        from agents.experiments.min_time import min_times  # noqa: PLC0415  (CasADi)
+
+        tmin, _, _ = min_times(run_cfg, x0, seeds, band)
 
     rows = []
     for T in values:
@@ -163,19 +202,23 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
         t_final = max(t_final0, 2.0 * T) if t_final_after is None else T + t_final_after
         row: dict[str, Any] = {"T_j": T, "p": p, "tau2": math.nan, "n": int(n),
                                "t_final": t_final, "status": "ok"}
-        if not 0.0 < p < 0.5:
+        if kind == "prescribed_time":  # T_j is its one setting (checked against dt on build)
+            ctrl: dict[str, Any] = {"predefined_time": T}
+        elif not 0.0 < p < 0.5:
             row["status"] = f"inadmissible: p = {p:.3g} outside (0, 0.5)"
             rows.append({**row, **{k: math.nan for _, k, _ in TABLE_COLUMNS if k not in row},
                          "T_s": []})
             continue
+        else:
+            ctrl = {"p": p, "predefined_time": T}
         cfg_T = run_cfg.with_overrides(env={"predefined_time": T, "t_final": t_final},
-                                       controller={"p": p, "predefined_time": T})
+                                       controller=ctrl)
         res = run_batch(cfg_T, x0, eta0, seeds, "analytic", band, vector)
         ts = res.settling_time
         emax = res.max_abs_error_after_T
         peak = res.peak_abs_u
         row.update({
-            "tau2": math.pi / (p * T),
+            "tau2": math.pi / (p * T) if kind == "predefined_time" else math.nan,
             "settled_by_Tj": float(np.mean(ts <= T)),
             "T_s_median": float(np.median(ts)),
             "T_s_max": float(np.max(ts)),
@@ -187,8 +230,11 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
             "peak_v0_max": (float(abs(to_volt(float(np.max(peak))))) if to_volt is not None
                             else math.nan),
             "diverged": int(res.diverged.sum()),
+            "ended_early": int(res.ended_early.sum()),
             "T_s": ts.tolist(),
         })
+        if tmin is not None:
+            row.update(_min_time_stats(ts, tmin, T, env0.dt))
         rows.append(row)
     if out is not None:
         with run_directory(out, overwrite, config=run_cfg) as tmp:
@@ -199,9 +245,31 @@ def sweep_tj(run_cfg: RunConfig | str | Path, tj: Sequence[float], hold: str = "
     return rows
 
 
+def _min_time_stats(ts: np.ndarray, tmin: np.ndarray, T: float, dt: float) -> dict[str, Any]:
+    """The :data:`MIN_TIME_COLUMNS` of one T_j: T_s of every start against its T_min."""
+    ok = np.isfinite(tmin)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = ts[ok] / tmin[ok]
+    feas = ok & (tmin <= 0.8 * T)
+    return {
+        "T_min_max": float(np.max(tmin[ok])) if ok.any() else math.nan,
+        "ratio_min_median": float(np.median(ratio)) if ratio.size else math.nan,
+        "below_T_min": int(np.sum(ts[ok] < tmin[ok] - dt - 1e-9)),
+        "feasible_08": int(feas.sum()),
+        "settled_feasible_08": float(np.mean(ts[feas] <= T)) if feas.any() else math.nan,
+        "T_min": tmin.tolist(),
+    }
+
+
+def _columns(rows: Sequence[dict[str, Any]]) -> tuple[tuple[str, str, str], ...]:
+    with_min = any("T_min_max" in r for r in rows)
+    return TABLE_COLUMNS + (MIN_TIME_COLUMNS if with_min else ())
+
+
 def tj_markdown(rows: Sequence[dict[str, Any]], header: str = "") -> str:
     """The sweep as a Markdown table (inadmissible rows say why)."""
-    head = [c.replace("|", "\\|") for c, *_ in TABLE_COLUMNS]
+    columns = _columns(rows)
+    head = [c.replace("|", "\\|") for c, *_ in columns]
     lines = ([header] if header else []) + ["| " + " | ".join(head) + " |",
                                             "|" + "---|" * len(head)]
     for r in rows:
@@ -209,7 +277,7 @@ def tj_markdown(rows: Sequence[dict[str, Any]], header: str = "") -> str:
             cells = [_fmt(r["T_j"], "g"), _fmt(r["p"], ".4g"), r["status"]]
             cells += [""] * (len(head) - len(cells))
         else:
-            cells = [_fmt(r[k], f) for _, k, f in TABLE_COLUMNS]
+            cells = [_fmt(r.get(k, math.nan), f) for _, k, f in columns]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -218,7 +286,7 @@ def _write(rows: list[dict[str, Any]], out: Path, path: str | None, hold: str, s
            band: float, p0: float, T0: float, dt: float) -> None:
     out.mkdir(parents=True, exist_ok=True)
     keys = ["T_j", "p", "tau2", "status", "n", "t_final"] + [
-        k for _, k, _ in TABLE_COLUMNS if k not in ("T_j", "p", "tau2")]
+        k for _, k, _ in _columns(rows) if k not in ("T_j", "p", "tau2")]
     with (out / "table.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
