@@ -4,7 +4,7 @@
 description: "RL task id QuantizedElectromechRL-v0, prescribed-time controller"
 env_id: predef_env/QuantizedElectromechRL-v0
 env: {}
-controller: controller/prescribed_time.yaml
+controller: controller/prescribed_time_rl.yaml
 x0: [0.1, 0.1, 0.1]
 seed: 0
 band: 0.05

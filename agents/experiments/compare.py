@@ -8,7 +8,10 @@ energy ((rad/s^3)^2 s), peak |u| (rad/s^3), switches; the median settling time (
 settled, diverged and ended-early fractions: an episode ends early at a physical limit of an RL
 id or at a divergence), each policy's ``<label>/summary.json`` and
 ``<label>/episodes.csv``, and ``error.png``/``control.png`` of the first episode
-(:func:`agents.experiments.plots.plot_compare`).
+(:func:`agents.experiments.plots.plot_compare`). With ``min_time`` it also solves each
+episode's minimum settling time T_min (:mod:`agents.experiments.min_time`, the physical
+limit) and adds :data:`MIN_TIME_COLUMNS`: the median gap T_s/T_min and the episodes a policy
+settled faster than T_min allows (beyond one dt; a check: 0).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from agents.experiments.plots import plot_compare
 from agents.outputs import check_run_dir, run_directory, write_csv, write_json
 from agents.policy import policy_label, split_label
 from agents.provenance import portable_values
-from agents.run_config import RunConfig
+from agents.run_config import RunConfig, make_env
 from predef_env.config import ConfigError
 
 __all__ = [
@@ -37,6 +40,7 @@ __all__ = [
     "diverged_fraction",
     "ended_early_fraction",
     "TRUNCATED_METRICS",
+    "MIN_TIME_COLUMNS",
 ]
 
 
@@ -57,6 +61,13 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
 )
 
 
+# (column, format) added by compare(..., min_time=True); T_s of an episode that ended early is inf.
+MIN_TIME_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("T_s/T_min median", ".3g"),
+    ("T_s < T_min - dt", ".0f"),
+)
+
+
 def format_value(v: float, f: str) -> str:
     if isinstance(v, float) and not math.isfinite(v):
         return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
@@ -66,7 +77,8 @@ def format_value(v: float, f: str) -> str:
 def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
             out: str | Path | None = None, episodes: int = 10, seed: int = 0,
             fixed_x0: bool = False, batched: bool | None = None, overwrite: bool = False,
-            progress: bool = False, env_id: str | None = None) -> list[dict[str, Any]]:
+            progress: bool = False, env_id: str | None = None,
+            min_time: bool = False) -> list[dict[str, Any]]:
     """Evaluate several policies on the same seeded episodes; one table, overlaid plots.
 
     Writes ``table.md`` and ``table.csv`` (one row per policy: means over episodes of IAE,
@@ -78,7 +90,10 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
     ``batched``: as for :func:`~agents.experiments.evaluate.evaluate` (None: trained-model
     directories batched, the others per episode). ``out`` is refused before computing if it
     holds files (unless ``overwrite``) and written through :func:`agents.outputs.run_directory`;
-    ``progress``: a bar over each policy's episodes (on a terminal only).
+    ``progress``: a bar over each policy's episodes (on a terminal only). ``min_time``: add
+    the :data:`MIN_TIME_COLUMNS` (T_min of each episode's start, its parameter draw and
+    reference: :func:`agents.experiments.min_time.min_times`; the per-episode T_min goes to
+    ``min_time.csv``).
     """
     if out is not None:
         check_run_dir(out, overwrite)
@@ -97,15 +112,44 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
                      **{col: summary[key][stat] for col, key, stat, _ in COMPARE_COLUMNS},
                      "IAE cvar10": summary["iae"]["cvar10"]})
         files.append((label, ep_rows, summary))
+    tmin_rows = None
+    if min_time:
+        tmin_rows = _add_min_time(rows, files, run_cfg)
     if out is not None:
         with run_directory(out, overwrite, config=run_cfg) as tmp:
             for label, ep_rows, summary in files:
                 write_csv(ep_rows, tmp / label / "episodes.csv")
                 write_json(summary, tmp / label / "summary.json")
             write_csv(rows, tmp / "table.csv")
+            if tmin_rows is not None:
+                write_csv(tmin_rows, tmp / "min_time.csv")
             (tmp / "table.md").write_text(compare_markdown(rows, episodes, seed, path, run_cfg.band))
             plot_compare(trajs, run_cfg.band, tmp)
     return rows
+
+
+def _add_min_time(rows: list[dict[str, Any]], files: list, run_cfg: RunConfig
+                  ) -> list[dict[str, Any]]:
+    """Add the :data:`MIN_TIME_COLUMNS` to ``rows`` in place; returns the per-episode T_min rows."""
+    import numpy as np  # noqa: PLC0415
+
+    from agents.experiments.min_time import min_times  # noqa: PLC0415  (CasADi)
+
+    first = files[0][1]  # every policy met the same episodes: seeds and starts of the first
+    m = sum(1 for k in first[0] if k.startswith("x0_"))
+    seeds = [int(r["seed"]) for r in first]
+    x0 = np.array([[float(r[f"x0_{j + 1}"]) for j in range(m)] for r in first])
+    tmin, status, _ = min_times(run_cfg, x0, seeds, run_cfg.band)
+    dt = make_env(run_cfg).dt
+    ok = np.isfinite(tmin)
+    for row, (_, ep_rows, _) in zip(rows, files):
+        ts = np.array([math.inf if r["ended_early"] else float(r["settling_time"]) for r in ep_rows])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = ts[ok] / tmin[ok]
+        row["T_s/T_min median"] = float(np.median(ratio)) if ratio.size else math.nan
+        row["T_s < T_min - dt"] = int(np.sum(ts[ok] < tmin[ok] - dt - 1e-9))
+    return [{"episode": i, "seed": s, "T_min": float(t), "status": st}
+            for i, (s, t, st) in enumerate(zip(seeds, tmin, status))]
 
 
 def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int,
@@ -115,7 +159,8 @@ def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int
     Time integrals and counts of a policy with episodes that diverged or ended early are marked
     with a dagger: they cover only the time until the episode ended.
     """
-    head = ["policy"] + [c.replace("|", "\\|") for c, *_ in COMPARE_COLUMNS]
+    extra = [(c, f) for c, f in MIN_TIME_COLUMNS if rows and c in rows[0]]
+    head = ["policy"] + [c.replace("|", "\\|") for c, *_ in COMPARE_COLUMNS] + [c for c, _ in extra]
     lines = [f"<!-- config {config}, {episodes} episodes, seed {seed}, band {band:g} rad; means over "
              "episodes except T_s (median) -->",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -126,6 +171,7 @@ def compare_markdown(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int
         cells = [str(r["policy"]).replace("|", "\\|")]
         cells += [format_value(r[c], f) + ("†" if div and key in TRUNCATED_METRICS else "")
                   for c, key, _, f in COMPARE_COLUMNS]
+        cells += [format_value(r[c], f) for c, f in extra]
         lines.append("| " + " | ".join(cells) + " |")
     if any_div:
         lines.append("")
