@@ -8,6 +8,9 @@
   (configs/controller/pid.yaml).
 * :class:`DiscreteFeedbackLinearization` (``kind: oracle``, :mod:`.oracle`): exact-model
   feedback linearisation of the sampled plant (configs/controller/oracle.yaml).
+* :class:`PrescribedTimeTracking` (``kind: prescribed_time``, :mod:`.prescribed_time`): the
+  oracle's law on an error shaped to vanish by T_j, with a capped time-varying gain; T_j is
+  its settling time (configs/controller/prescribed_time.yaml).
 
 :func:`build_controller` builds any of them from a config mapping through the one table
 :data:`CONTROLLER_KINDS`; :mod:`.rbf` holds the networks' Gaussian grid.
@@ -32,6 +35,7 @@ from agents.control.classical import ClassicalBackstepping, ClassicalConfig
 from agents.control.kinds import CONTROLLER_KINDS, build_controller
 from agents.control.oracle import DiscreteFeedbackLinearization, OracleConfig
 from agents.control.pid import CascadedPID, LoopGains, PIDConfig
+from agents.control.prescribed_time import PrescribedTimeConfig, PrescribedTimeTracking
 
 __all__ = [
     # the paper's controller
@@ -45,6 +49,8 @@ __all__ = [
     "LoopGains",
     "DiscreteFeedbackLinearization",
     "OracleConfig",
+    "PrescribedTimeTracking",
+    "PrescribedTimeConfig",
     # construction
     "CONTROLLER_KINDS",
     "build_controller",

@@ -293,8 +293,10 @@ def _write(rows: list[dict[str, Any]], out: Path, path: str | None, hold: str, s
         for r in rows:
             w.writerow({k: r.get(k, "") for k in keys})
     n = rows[0]["n"]
-    header = (f"<!-- {path}, hold {hold} (config p = {p0:g}, T_j = {T0:g} s), n = {n} start "
-              f"states (seed {seed}), dt {dt:g} s, band {band:g} rad -->")
+    design = (f"hold {hold} (config p = {p0:g}, T_j = {T0:g} s)" if math.isfinite(p0) else
+              "prescribed-time controller (T_j its one setting)")
+    header = (f"<!-- {path}, {design}, n = {n} start states (seed {seed}), dt {dt:g} s, "
+              f"band {band:g} rad -->")
     (out / "table.md").write_text(tj_markdown(rows, header))
     write_json({"config": portable_values(path), "dt": dt, "hold": hold, "seed": seed, "band": band,
                 "p0": p0, "T0": T0, "rows": rows}, out / "summary.json")
