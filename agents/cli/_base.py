@@ -191,8 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 # The modules whose subcommands ``predef`` offers (each registers through :func:`command`).
 SUBCOMMAND_MODULES = tuple(f"agents.cli.{name}" for name in (
-    "info", "simulate", "evaluate", "montecarlo", "compare", "sweep_tj", "bound", "train", "tune",
-    "sweep", "report", "export"))
+    "info", "simulate", "evaluate", "montecarlo", "compare", "sweep_tj", "min_time", "bound",
+    "train", "tune", "sweep", "report", "export"))
 
 
 def _load_subcommands() -> None:

@@ -15,13 +15,16 @@ def _add_compare(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="master seed")
     p.add_argument("--fixed-x0", action="store_true", help="start at the run config's x0")
     add_batching(p)
+    p.add_argument("--min-time", action="store_true",
+                   help="also solve each episode's minimum settling time T_min (CasADi) and add "
+                        "T_s/T_min columns (the gap to physics)")
 
 
 @command("compare", "compare policies on the same episodes: table.md/.csv and overlaid plots")(_add_compare)
 def _run_compare(args: argparse.Namespace) -> int:
     rows = compare(args.config, args.policies, args.out, args.episodes, args.seed, args.fixed_x0,
                    args.batched, overwrite=args.overwrite, progress=not args.quiet,
-                   env_id=args.env_id)
+                   env_id=args.env_id, min_time=args.min_time)
     run_cfg, path = default_run_config(args.config, args.policies, args.env_id)
     print(compare_markdown(rows, args.episodes, args.seed, path, run_cfg.band), end="")
     return 0

@@ -9,7 +9,8 @@ from agents.experiments.tj_sweep import HOLDS, sweep_tj, tj_markdown
 
 
 def _add_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", required=True, help="run config YAML (predefined-time controller)")
+    p.add_argument("--config", required=True,
+                   help="run config YAML (a predefined-time or prescribed-time controller)")
     p.add_argument("--tj", type=float, nargs="+", required=True, metavar="T_J",
                    help="predefined times T_j in s, each > 0")
     p.add_argument("--hold", choices=HOLDS, default="p",
@@ -26,6 +27,10 @@ def _add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=float, default=None, help="control period in s (default: config)")
     add_out(p)
     p.add_argument("--no-plots", action="store_true", help="skip tj_sweep.png")
+    p.add_argument("--min-time", action="store_true",
+                   help="also solve each start's minimum settling time T_min (CasADi) and add "
+                        "T_s/T_min columns, and the share settled of the starts with "
+                        "T_min <= 0.8 T_j")
 
 
 @command("sweep-tj", "Monte Carlo at each predefined time T_j: does T_s track T_j? "
@@ -33,6 +38,6 @@ def _add_args(p: argparse.ArgumentParser) -> None:
 def _run_sweep_tj(args: argparse.Namespace) -> int:
     rows = sweep_tj(args.config, args.tj, args.hold, args.n, args.seed, args.out, args.band,
                     args.t_final_after, plots=not args.no_plots, dt=args.dt,
-                    overwrite=args.overwrite)
+                    overwrite=args.overwrite, min_time=args.min_time)
     print(tj_markdown(rows, f"<!-- {args.config}, hold {args.hold}, n = {args.n} -->"), end="")
     return 0

@@ -50,9 +50,9 @@ from typing import Any
 import numpy as np
 
 from agents.control._common import SampledModel, sampled_model
-from agents.experiments.evaluate import episode_seeds
 from agents.experiments.metrics import summarize
 from agents.experiments.montecarlo import NORM_RANGE, load_x0_file, montecarlo_start_states
+from agents.experiments.seeding import episode_seeds
 from agents.outputs import check_run_dir, run_directory, write_csv, write_json
 from agents.progress import progress_bar
 from agents.run_config import RunConfig, make_env, resolve_run_config
@@ -219,6 +219,7 @@ class MinTimeSolver:
         cache: dict[int, bool | None] = {}
         warm: dict[str, np.ndarray | None] = {"feasible": None, "last": None}
         solves = 0
+        self.last_failure = ""
 
         def feasible(N: int) -> bool | None:
             nonlocal solves
@@ -227,8 +228,9 @@ class MinTimeSolver:
             start = warm["feasible"] if warm["feasible"] is not None else warm["last"]
             verdict = None
             for init in ((start, None) if start is not None else (None,)):
-                excess, ok, w, _ = self.solve(N, x0, yr, model, limits, band, init)
+                excess, ok, w, ipopt = self.solve(N, x0, yr, model, limits, band, init)
                 solves += 1
+                self.last_failure = f"IPOPT returned {ipopt} at the horizon N = {N} periods"
                 if excess <= SLACK_TOL:
                     verdict = True
                 elif ok:
@@ -322,7 +324,8 @@ def min_times(run_cfg: RunConfig, x0: np.ndarray, seeds: Sequence[int], band: fl
 
     Returns:
         (T_min (n,), status per start (:data:`STATUS`), statistics: ``solves``,
-        ``solver_failures``, ``K`` and ``upper`` (n,): T_min_upper, see
+        ``solver_failures``, ``failures`` (one message per failed start, naming IPOPT's
+        status), ``K`` and ``upper`` (n,): T_min_upper, see
         :meth:`MinTimeSolver.min_time`).
 
     Raises:
@@ -340,15 +343,19 @@ def min_times(run_cfg: RunConfig, x0: np.ndarray, seeds: Sequence[int], band: fl
     solver = MinTimeSolver(K, dt)
     out = np.empty(len(problems))
     upper = np.empty(len(problems))
-    status, solves = [], 0
+    status, solves, failures = [], 0, []
     bar = progress_bar(total=len(problems), desc="min-time", unit="start", enabled=progress)
     with bar:
         for i, ((model, limits, yr), x) in enumerate(zip(problems, x0)):
             out[i], upper[i], st, k = solver.min_time(x, yr, model, limits, band, n_max)
             status.append(st)
             solves += k
+            if st == "solver_failed":
+                failures.append(f"start {i} (x0 = {np.round(x, 4).tolist()}): the solver did "
+                                f"not converge ({solver.last_failure}); its T_min is unknown "
+                                "(NaN)")
             bar.update(1)
-    stats = {"solves": solves, "solver_failures": status.count("solver_failed"), "K": K,
+    stats = {"solves": solves, "solver_failures": len(failures), "failures": failures, "K": K,
              "upper": upper}
     return out, status, stats
 
@@ -383,8 +390,9 @@ def min_time(run_cfg: RunConfig | str | Path, n: int | None = 100, seed: int = 0
         ``min_times_upper`` (the smallest horizon found feasible; equal to T_min or one dt
         above where IPOPT could not decide the horizon between), ``tolerance_max`` (the
         largest difference, s), ``status``, ``min_time_summary`` (mean/std/median/worst/cvar10
-        of the finite values), ``n``, ``unreachable``, ``solver_failures``, ``solves``, ``band``,
-        ``t_max``, ``hold``, ``dt``, ``slack_tolerance``, ``x0_source``, ``seed``, ``config``.
+        of the finite values), ``n``, ``unreachable``, ``solver_failures``, ``failures``
+        (messages), ``solves``, ``band``, ``t_max``, ``hold``, ``dt``, ``slack_tolerance``,
+        ``x0_source``, ``seed``, ``config``.
     """
     if out is not None:
         check_run_dir(out, overwrite)
@@ -413,6 +421,7 @@ def min_time(run_cfg: RunConfig | str | Path, n: int | None = 100, seed: int = 0
         "n": int(x0.shape[0]),
         "unreachable": status.count("unreachable"),
         "solver_failures": stats["solver_failures"],
+        "failures": stats["failures"],
         "solves": stats["solves"],
         "status_meaning": STATUS,
         "band": band,
@@ -428,7 +437,7 @@ def min_time(run_cfg: RunConfig | str | Path, n: int | None = 100, seed: int = 0
         rows = [{"start": i, "seed": s, **{f"x0_{j + 1}": float(v) for j, v in enumerate(x)},
                  "T_min": float(t), "T_min_upper": float(tu), "status": st}
                 for i, (s, x, t, tu, st) in enumerate(zip(seeds, x0, tmin, stats["upper"], status))]
-        with run_directory(out, overwrite) as tmp:
+        with run_directory(out, overwrite, config=run_cfg) as tmp:
             write_json(summary, tmp / "summary.json")
             write_csv(rows, tmp / "min_time.csv")
     return summary

@@ -12,9 +12,9 @@ import pytest
 
 from agents.control._common import SampledModel
 from agents.experiments.batch import run_batch
-from agents.experiments.evaluate import episode_seeds
 from agents.experiments.min_time import Limits, MinTimeSolver, min_time, min_times
 from agents.experiments.montecarlo import montecarlo_start_states
+from agents.experiments.seeding import episode_seeds
 from agents.run_config import load_run_config
 from predef_env.config import ConfigError
 from tests.conftest import ROOT
