@@ -101,3 +101,27 @@ def test_bad_input_is_a_config_error(kwargs, match) -> None:
     x0 = np.asarray(kwargs.pop("x0", [[0.5, 0.0, 0.0]]))
     with pytest.raises(ConfigError, match=match):
         min_times(cfg, x0, [0] * len(x0), **kwargs)
+
+
+def test_compare_adds_the_gap_to_physics() -> None:
+    from agents.experiments.compare import compare, compare_markdown
+
+    cfg = load_run_config(ROOT / "configs" / "rl.yaml").with_overrides(
+        env={"t_final": 1.5, "predefined_time": 1.0})
+    oracle = str(ROOT / "configs" / "controller" / "oracle.yaml")
+    rows = compare(cfg, [f"oracle={oracle}"], episodes=2, min_time=True)
+    assert rows[0]["T_s < T_min - dt"] == 0
+    assert 1.0 <= rows[0]["T_s/T_min median"] < 10.0
+    assert "| T_s/T_min median |" in compare_markdown(rows, 2, 0, None, 0.05)
+
+
+def test_cli_bad_start_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
+    from agents.cli import main
+
+    bad = tmp_path / "x0.csv"
+    bad.write_text("0.0,30.0,0.0\n")
+    rc = main(["min-time", "--config", str(ROOT / "configs" / "prescribed_time_rl.yaml"),
+               "--x0-file", str(bad)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("predef min-time: error: start x0 = [0.0, 30.0, 0.0]")
+    assert err.count("\n") == 1
