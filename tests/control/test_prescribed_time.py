@@ -13,9 +13,9 @@ from agents.control.prescribed_time import (
     time_varying_gain,
 )
 from agents.experiments.tj_sweep import sweep_tj
+from agents.paths import PROJECT_ROOT as ROOT
 from predef_env import QuantizedElectromechEnv
 from predef_env.config import ConfigError, load_yaml
-from tests.conftest import ROOT
 
 RUN = ROOT / "configs" / "prescribed_time.yaml"
 PT = load_yaml(ROOT / "configs" / "controller" / "prescribed_time.yaml")

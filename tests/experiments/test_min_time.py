@@ -15,9 +15,9 @@ from agents.experiments.batch import run_batch
 from agents.experiments.min_time import Limits, MinTimeSolver, min_time, min_times
 from agents.experiments.montecarlo import montecarlo_start_states
 from agents.experiments.seeding import episode_seeds
+from agents.paths import PROJECT_ROOT as ROOT
 from agents.run_config import load_run_config
 from predef_env.config import ConfigError
-from tests.conftest import ROOT
 
 pytest.importorskip("casadi")
 
