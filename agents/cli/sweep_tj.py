@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from agents.cli._base import add_out, command
 from agents.experiments.tj_sweep import HOLDS, sweep_tj, tj_markdown
@@ -39,5 +40,6 @@ def _run_sweep_tj(args: argparse.Namespace) -> int:
     rows = sweep_tj(args.config, args.tj, args.hold, args.n, args.seed, args.out, args.band,
                     args.t_final_after, plots=not args.no_plots, dt=args.dt,
                     overwrite=args.overwrite, min_time=args.min_time)
-    print(tj_markdown(rows, f"<!-- {args.config}, hold {args.hold}, n = {args.n} -->"), end="")
+    design = f"hold {args.hold}" if math.isfinite(rows[0]["p"]) else "prescribed-time controller"
+    print(tj_markdown(rows, f"<!-- {args.config}, {design}, n = {args.n} -->"), end="")
     return 0
