@@ -221,7 +221,9 @@ class PrescribedTimeTracking(ElectromechController):
 
     *Safe input.* A non-finite command (a non-finite observation) is replaced by
     u = c x2, v = K_B x2, the voltage that drives the current to 0 (0 V where x2 is not
-    finite); such periods are counted in :attr:`fallback_steps`.
+    finite); :attr:`solver_stats` counts such periods (``safe_input_steps``) beside the
+    ``control_steps`` (rows x periods) over the controller's life, and ``evaluate`` and
+    ``montecarlo`` copy it into their summaries as they do the MPC's.
 
     T_j below ``MIN_BASE_PERIODS`` dt / base_fraction is refused (ConfigError).
     """
@@ -248,14 +250,13 @@ class PrescribedTimeTracking(ElectromechController):
             self.T_j = float(cfg.predefined_time)
         self.T_b = cfg.base_fraction * self.T_j
         self.base_poles = np.asarray(self.tracker.config.poles, dtype=float)
-        self.fallback_steps = 0
+        self.solver_stats = {"control_steps": 0, "safe_input_steps": 0}
         self._init_state()
 
     def reset(self, seed: int | None = None) -> None:
-        """Forget every row's episode (deterministic; seed ignored)."""
+        """Forget every row's episode (deterministic; seed ignored); ``solver_stats`` is kept."""
         self._init_state()
         self.tracker.reset(seed)
-        self.fallback_steps = 0
 
     def gain(self, t: np.ndarray) -> np.ndarray:
         """mu(t) (:func:`time_varying_gain`) for times t since the episode start (s)."""
@@ -289,7 +290,8 @@ class PrescribedTimeTracking(ElectromechController):
         if bad.any():
             safe = self.tracker.c * obs[:, 1]
             u = np.where(bad, np.where(np.isfinite(safe), safe, 0.0), u)
-            self.fallback_steps += int(bad.sum())
+            self.solver_stats["safe_input_steps"] += int(bad.sum())
+        self.solver_stats["control_steps"] += obs.shape[0]
         st["k"] += 1.0
         st["started"][:] = True
         return float32_action(u, single), state

@@ -100,6 +100,4 @@ def test_non_finite_command_falls_back_to_zero_current_voltage_and_is_counted() 
     u, _ = ctrl.predict(obs)
     assert np.isfinite(u).all()
     assert u[1, 0] == pytest.approx(ctrl.tracker.c * 2.0, rel=1e-6)
-    assert ctrl.fallback_steps == 1
-    ctrl.reset()
-    assert ctrl.fallback_steps == 0
+    assert ctrl.solver_stats == {"control_steps": 2, "safe_input_steps": 1}
