@@ -39,7 +39,7 @@ step_rl() {  # RL-v0 (24 V, 4.8 A, 26.7 rad/s), with each start's T_min; 0.3 and
 step_compare() {  # every controller against T_min on the same 10 RL-v0 episodes
   predef compare --config configs/rl.yaml --episodes 10 --seed 0 --min-time \
     --policies zero paper=analytic tuned=configs/controller/tuned.yaml \
-      pid=configs/controller/pid.yaml oracle=configs/controller/oracle.yaml \
+      pid=configs/controller/pid.yaml oracle=configs/controller/oracle.yaml mpc=configs/controller/mpc.yaml \
       prescribed_time=configs/controller/prescribed_time_rl.yaml \
       best_learned=results/rl/best/QuantizedElectromechRL-v0 \
     --out "$OUT/compare_rl" --overwrite --quiet
