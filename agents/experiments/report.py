@@ -119,13 +119,17 @@ def _stats(rows: list[Row], reps: int) -> dict[tuple[str, str], dict[str, Any]]:
         iae = stats.interval_estimates({r.agent: r.matrix("iae") for r in trs}, "iqm", reps)
         settled = stats.interval_estimates({r.agent: r.settled() for r in trs}, "iqm_of_run_means", reps)
         tuned = next((r for r in trs if r.agent == "tuned"), None)
+        mpc = next((r for r in trs if r.agent == "mpc"), None)
         for r in trs:
-            poi = None
+            poi = poi_mpc = None
             if tuned is not None and r.learned:
                 poi = stats.probability_of_improvement(r.matrix("normalized_score"),
                                                        tuned.matrix("normalized_score"), reps)
+            if mpc is not None and r.learned:  # the constraint-aware analytic baseline
+                poi_mpc = stats.probability_of_improvement(r.matrix("normalized_score"),
+                                                           mpc.matrix("normalized_score"), reps)
             out[(task, r.agent)] = {"score": score[r.agent], "iae": iae[r.agent],
-                                    "settled": settled[r.agent], "poi": poi}
+                                    "settled": settled[r.agent], "poi": poi, "poi_mpc": poi_mpc}
     return out
 
 
@@ -143,8 +147,8 @@ def _table(rows: list[Row], st: dict, task: str) -> list[str]:
              "| policy | runs | env steps (budget; stopped by) | normalised score, IQM [95 % CI] | "
              "IAE (rad s), IQM [95 % CI] | settled by T_j (MC, 1000), IQM [95 % CI] | "
              "worst max\\|e\\| after T_j (MC, rad) | episodes ended early (of 20 x runs) | "
-             "P(score > tuned) [95 % CI] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "P(score > tuned) [95 % CI] | P(score > mpc) [95 % CI] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in _order([r for r in rows if r.task == task]):
         s = st[(task, r.agent)]
         if r.learned:
@@ -155,9 +159,10 @@ def _table(rows: list[Row], st: dict, task: str) -> list[str]:
         else:
             budget = "analytic"
         poi = s["poi"].format(".2f") if s["poi"] is not None else "-"
+        poi_mpc = s["poi_mpc"].format(".2f") if s.get("poi_mpc") is not None else "-"
         lines.append(f"| {r.agent} | {len(r.runs)} | {budget} | {s['score'].format('.1f')} | "
                      f"{s['iae'].format('.3g')} | {s['settled'].format('.3f')} | "
-                     f"{_fmt(r.worst_mc_error())} | {r.ended_early()} | {poi} |")
+                     f"{_fmt(r.worst_mc_error())} | {r.ended_early()} | {poi} | {poi_mpc} |")
     return lines + [""]
 
 
@@ -344,8 +349,9 @@ def report(results: Sequence[str | Path], out: str | Path, analytic: str | Path 
             f"{SEED}`). IQM and 95 % stratified-bootstrap intervals (rliable, {reps} resamples; runs "
             "resampled within each start state and the start states resampled); the settled "
             "fraction is the IQM over runs of each run's fraction (its interval resamples whole "
-            "runs; one run: its starts); P(score > tuned) is rliable's "
-            "probability of improvement over the tuned analytic controller on the same episodes. "
+            "runs; one run: its starts); P(score > tuned) and P(score > mpc) are rliable's "
+            "probability of improvement over the tuned analytic controller and over the MPC "
+            "(the constraint-aware analytic baseline) on the same episodes. "
             f"An episode ended early (a physical limit, divergence) counts at the IAE cap {IAE_CAP:.1f} "
             "rad s; its normalised score is the official one (`predef_env.normalized_score` of its "
             "return, with the RL ids' end penalty for the steps left).", ""]
