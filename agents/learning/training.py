@@ -125,7 +125,8 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
         seed: the one seed: python/numpy/torch (``set_random_seed``), the model, env i gets
             seed + i; EvalCallback episodes use the YAML's held-out ``eval.seeds``.
         out: run directory.
-        run_config, controller: replace the YAML's run config / base-controller spec.
+        run_config: replaces the YAML's run config.
+        controller: replaces the YAML's base-controller spec (residual agents).
         env_overrides: env settings on top of the YAML's (e.g. ``{"v0_max": 24.0}``); they
             apply to the training and the evaluation environments.
         overrides: dotted train-config keys, e.g. ``{"hyperparams.learning_rate": 1e-3}``.

@@ -105,18 +105,22 @@ def tune(algo: str, trials: int, timesteps: int, study: str, out: str | Path,
     """Run ``trials`` trials of the study ``study`` in this process; returns the best so far.
 
     Args:
-        algo, residual, config_path, controller: as :func:`~agents.learning.training.train`.
+        algo: as :func:`~agents.learning.training.train`.
         trials: trials this worker runs (other workers on the same storage add theirs).
         timesteps: env steps per trial.
         study: Optuna study name; its ``predef`` user attr records algo, residual, task,
             timesteps, train config and base, and a worker asking for others is refused.
         out: folder of trial run directories (and the local study file).
+        residual: as :func:`~agents.learning.training.train`.
         env_id: a registered task id (:data:`TASK_RUN_CONFIGS`); None: the train YAML's run config.
         storage: an SQLAlchemy URL (None: ``out/study.log``).
+        config_path: as :func:`~agents.learning.training.train`.
+        controller: as :func:`~agents.learning.training.train`.
         overrides: fixed dotted train-config keys on top of the YAML (not tuned).
         n_evaluations: EvalCallback evaluations per trial (the pruner's reports).
         seed: the training seed of every trial (and the sampler's).
-        sampler, pruner: keys of :data:`SAMPLERS` / :data:`PRUNERS`.
+        sampler: a key of :data:`SAMPLERS`.
+        pruner: a key of :data:`PRUNERS`.
         config_out: the tuned train config (default ``out /`` :func:`tuned_config_name`).
         callbacks: extra Optuna ``(study, trial)`` callbacks.
         db_outage_limit: seconds a database outage of ``storage`` is ridden out before
