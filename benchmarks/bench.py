@@ -23,7 +23,7 @@ process:
   env-steps/s on our env and on Pendulum-v1 (one env; and 8 envs: our vector env through
   ``SB3VecEnvAdapter`` against a DummyVecEnv of Pendulum-v1), and the share of training time
   spent inside the environment's step/reset;
-* the randomised task (``--randomised-only`` prints just this ratio; issue 11 target >= 20x
+* the randomised task (``--randomised-only`` prints just this ratio; target >= 20x
   Pendulum-v1): our vector env at N = 1024 with parameter randomisation (+-20 %), measurement
   noise, a random reference and the load disturbance with a random phase, in 200-step
   episodes (``max_episode_steps=200``), so that every sub-environment resets every 200 steps;
@@ -40,7 +40,7 @@ process:
 * rendering (``--render-only`` prints just this table): ``rgb_array`` frames/s of
   ``env.render()`` on our default id after 600 steps (a full 5 s chart window), and of
   step + render (one frame per step, as ``RecordVideo`` records), against Pendulum-v1's
-  ``render()`` in the same process (issue 10 target: >= 100 frames/s).
+  ``render()`` in the same process (target: >= 100 frames/s).
 
 Actions are drawn once before timing; our env's actions are u in rad/s^3, uniform in
 [-50, 50] (about the paper's steady-state level; 4000-step episodes, so the vector timings
@@ -241,7 +241,7 @@ def render_lines(repeats: int, window_s: float) -> list[str]:
            "|---|---:|---:|---:|"]
     out += [f"| {what} | {rate:,.0f} | {_fmt_time(1.0 / rate)} | {rate / pend:.2f} |"
             for what, rate in rows]
-    out += ["", f"Target (issue 10): >= 100 rgb_array frames/s: {ours:,.0f} "
+    out += ["", f"Target: >= 100 rgb_array frames/s: {ours:,.0f} "
             f"({'met' if ours >= 100 else 'NOT met'})."]
     return out
 
@@ -276,7 +276,7 @@ def controller_rates(repeats: int, window_s: float) -> list[tuple[str, int, floa
     return rows
 
 
-# The randomised task of issue 11 (the vector env's array paths for every random draw).
+# The randomised task (the vector env's array paths for every random draw).
 RANDOMISED_TASK = dict(param_randomization=0.2, measurement_noise=[1e-3, 1e-2, 0.0],
                        reference="random", max_episode_steps=200,
                        load_disturbance={"bias": 0.5, "amplitude": 1.0, "omega": 2.0,
@@ -610,12 +610,12 @@ def main(argv: list[str] | None = None) -> None:
     randomised = next(r for w, _, r, _ in rows if w == RANDOMISED_ROW) / pend
     step_s = 4096 / vec4096
     kern_s = sum(4096 / r for w, n, r, _ in rows if w.startswith("  of which"))
-    lines += ["", "Targets (issue 6): single env >= 0.3x Pendulum-v1: "
+    lines += ["", "Targets: single env >= 0.3x Pendulum-v1: "
               f"{single:.2f}x ({'met' if single >= 0.3 else 'NOT met'}); vector env at N = 4096 "
               f">= 1e6 env-steps/s: {vec4096:.3g} ({'met' if vec4096 >= 1e6 else 'NOT met'})"
               + (f"; control_law <= 50 us per call: {ctrl[0]:.1f} us "
                  f"({'met' if ctrl[0] <= 50 else 'NOT met'})" if ctrl else "") + ".",
-              "", "Target (issue 11): the randomised task at N = 1024 >= 20x Pendulum-v1: "
+              "", "Target: the randomised task at N = 1024 >= 20x Pendulum-v1: "
               f"{randomised:.1f}x ({'met' if randomised >= 20 else 'NOT met'}).",
               "", f"At N = 4096 the two batched kernels (advance + Quantizer.batch, timed alone) "
               f"take {1e3 * kern_s:.2f} ms of the {1e3 * step_s:.2f} ms vector step "

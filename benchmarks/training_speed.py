@@ -232,7 +232,7 @@ def training_lines(repeats: int, load, machine: str) -> list[str]:
 
 
 START, END = "<!-- training-speed:start -->", "<!-- training-speed:end -->"
-SECTION_HEAD = """## Training and evaluation speed (issue 11)
+SECTION_HEAD = """## Training and evaluation speed
 
 Written by the command below (`benchmarks/training_speed.py` says what is timed); the full
 `bench.py --write` run keeps this section as it is.

@@ -9,7 +9,7 @@ name          value                        unit       default hard limit (source
 ``current``   I = M x3 (armature current)  A          4.8 A = 24 V / 5 Ohm: the stall current
                                                       the 24 V supply drives through the
                                                       armature resistance R of Table 1
-``voltage``   v0 = u M L (commanded        V          24 V: the supply of issue 10 and of
+``voltage``   v0 = u M L (commanded        V          24 V: the supply of
               armature voltage, after the             ``configs/train/dawson1994_v24.yaml``
               env's action clip)
 ``speed``     x2 = q' (link = motor speed, rad/s      26.7 rad/s = 24 V / K_B (K_B = 0.9
@@ -79,7 +79,7 @@ INFO_DTYPES = {"constraint_current": np.float64, "constraint_voltage": np.float6
 
 _DEGREE_KEYS = tuple(f"constraint_{name}" for name in CONSTRAINT_NAMES)
 
-SUPPLY_VOLTAGE = 24.0  # V (issue 10; configs/train/dawson1994_v24.yaml)
+SUPPLY_VOLTAGE = 24.0  # V (configs/train/dawson1994_v24.yaml)
 _R, _K_B = 5.0, 0.9  # Ohm, V s/rad (Table 1; equal in both presets)
 
 

@@ -126,7 +126,8 @@ def _env() -> dict[str, str]:
 
 def _run(cmd: list[str], cwd: Path, what: str) -> None:
     res = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=TIMEOUT)
-    assert res.returncode == 0, f"{what} failed ({res.returncode}):\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
+    assert res.returncode == 0, (f"{what} failed ({res.returncode}):\n{res.stdout[-3000:]}\n"
+                                 f"{res.stderr[-3000:]}")
 
 
 def test_pages_have_runnable_blocks_and_markers_parse():

@@ -1,4 +1,4 @@
-"""Aggregate statistics of learned and analytic policies with rliable (issue 12, item 4).
+"""Aggregate statistics of learned and analytic policies with rliable.
 
 Every function takes *score matrices* of shape (runs, strata), rliable's (runs, tasks): a row
 per training seed (one row for a deterministic analytic controller) and a column per

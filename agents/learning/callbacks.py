@@ -8,7 +8,7 @@
 * :class:`SaveVecNormalizeOnBest`: the VecNormalize statistics saved beside each new
   ``best_model.zip`` (a child of ``EvalCallback(callback_on_new_best=...)``).
 * :class:`StopOnPlateau`: training ends when the best evaluation return has not improved
-  for a given number of env steps (issue 12: "flat for a fifth of its budget"); chained
+  for a given number of env steps ("flat for a fifth of its budget"); chained
   after the trial report in ``EvalCallback(callback_after_eval=...)``.
 * :class:`ReportToTrial`: each evaluation's mean return reported to an Optuna trial, training
   stopped when the trial is pruned (a child of ``EvalCallback(callback_after_eval=...)``).
