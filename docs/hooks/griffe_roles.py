@@ -4,7 +4,8 @@ The docstrings are Google style but name other objects with Sphinx roles
 (``:class:`~predef_env.config.ConfigError```, ``:func:`run```). Each role becomes an optional
 autorefs link: it links where the target is in the API reference and stays inline code where it
 is not (a private helper, a third-party name), so ``mkdocs build --strict`` never fails on one.
-A reST ``::`` that opens a literal block becomes ``:`` (the indented block renders as code).
+A reST ``::`` that opens a literal block becomes ``:`` (the indented block renders as code),
+and a reST simple table (rows between ``=====  =====`` borders) is shown as preformatted text.
 """
 
 from __future__ import annotations
@@ -16,6 +17,25 @@ import griffe
 
 _ROLE = re.compile(r":(?:py:)?(class|func|mod|data|meth|attr|obj|exc):`(~?)([^`<]+?)(?:\s*<([^>]+)>)?`")
 _LITERAL = re.compile(r"(\S)::$", re.MULTILINE)
+_BORDER = re.compile(r"^\s*=+( +=+)+\s*$")
+
+
+def _tables(text: str) -> str:
+    """Each reST simple table (from its top border to the border before a blank line) in a
+    fenced text block, so its columns keep their alignment."""
+    lines, out, i = text.splitlines(), [], 0
+    while i < len(lines):
+        if not _BORDER.match(lines[i]):
+            out.append(lines[i])
+            i += 1
+            continue
+        indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
+        j = i + 1
+        while j < len(lines) and not (_BORDER.match(lines[j]) and (j + 1 == len(lines) or not lines[j + 1].strip())):
+            j += 1
+        out += [f"{indent}```text", *lines[i : j + 1], f"{indent}```"]
+        i = j + 1
+    return "\n".join(out)
 
 
 def _qualify(target: str, obj: griffe.Object) -> str:
@@ -46,4 +66,4 @@ class SphinxRoles(griffe.Extension):
         if obj.is_alias or obj.docstring is None:
             return
         text = _ROLE.sub(lambda m: _replace(m, obj), obj.docstring.value)
-        obj.docstring.value = _LITERAL.sub(r"\1:", text)
+        obj.docstring.value = _tables(_LITERAL.sub(r"\1:", text))
