@@ -53,6 +53,10 @@ plugins:
           paths: [.]
           options:
             docstring_style: google
+            # the signatures carry the types; a Returns section is one description
+            docstring_options:
+              warn_missing_types: false
+              returns_multiple_items: false
             docstring_section_style: table
             show_source: false
             show_root_heading: true

@@ -131,7 +131,16 @@ def constraint_values(x2, x3, u, M, L):
 
 
 def violation_degree(value, limit: float, soft_margin: float):
-    """Degree in [0, 1]: 0 up to (1 - soft_margin) limit, 1 at the limit; non-finite gives 1."""
+    """Degree in [0, 1]: 0 up to (1 - soft_margin) limit, 1 at the limit; non-finite gives 1.
+
+    Args:
+        value: the monitored quantity, a float or an array (its magnitude is checked).
+        limit: the hard limit (> 0), in the value's unit.
+        soft_margin: the share of the limit below it over which the degree rises from 0 to 1.
+
+    Returns:
+        The degree, a float for a float ``value``, else an array of its shape.
+    """
     if isinstance(value, float):  # the single env's path: plain floats are ~20x faster
         if not math.isfinite(value):
             return 1.0
@@ -145,9 +154,18 @@ def violation_degree(value, limit: float, soft_margin: float):
 def monitor(x2, x3, u, M, L, cfg: ConstraintConfig) -> dict:
     """Degrees per constraint and the hard-limit flag, for floats or (N,) arrays.
 
-    Returns ``{"constraint_current", "constraint_voltage", "constraint_speed",
-    "constraint_violated"}`` (the info keys): three degrees and whether a value is beyond its
-    hard limit (or non-finite).
+    Args:
+        x2: link speed (rad/s).
+        x3: the third state (rad/s^2); the armature current is I = M x3.
+        u: the commanded input (rad/s^3); the voltage is v0 = u M L.
+        M: the plant's M (Table 1).
+        L: the plant's L (Table 1).
+        cfg: the limits and soft margins.
+
+    Returns:
+        ``{"constraint_current", "constraint_voltage", "constraint_speed",
+        "constraint_violated"}`` (the info keys): three degrees and whether a value is beyond
+        its hard limit (or non-finite).
     """
     values = constraint_values(x2, x3, u, M, L)
     out = {}

@@ -298,6 +298,22 @@ class QuantizedElectromechEnv(gym.Env):
 
     # --- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: draw (or take) the start state, reset the quantizer and redraw the
+        episode's random reference, parameters and disturbance.
+
+        Args:
+            seed: seeds ``self.np_random`` (as every Gymnasium env); None keeps the generator.
+            options: ``{"x0": [x1, x2, x3]}`` (rad, rad/s, rad/s^2) for a fixed start state;
+                otherwise x_i(0) ~ U(-x0_range_i, x0_range_i).
+
+        Returns:
+            ``(observation, info)``: the first observation and the info dict of
+            :meth:`step` for t = 0.
+
+        Raises:
+            ConfigError: ``options`` is not a mapping, has a key other than ``x0``, or ``x0``
+                has the wrong length or lies outside the divergence bounds.
+        """
         super().reset(seed=seed)
         if options is not None and not isinstance(options, Mapping):
             raise ConfigError(f"reset options must be a mapping (e.g. {{'x0': [...]}}), got "
@@ -352,6 +368,23 @@ class QuantizedElectromechEnv(gym.Env):
         self._set_episode_plant(self.plant)
 
     def step(self, action):
+        """Apply u (clipped to the action bound), quantize it, hold Q(u) over one control period.
+
+        Args:
+            action: u, a scalar or shape-(1,) array: rad/s^3, or a supply fraction in [-1, 1]
+                on the RL ids (``action_units="supply_fraction"``).
+
+        Returns:
+            ``(observation, reward, terminated, truncated, info)``; ``terminated`` on
+            divergence (``info["diverged"]``) or beyond a hard constraint limit,
+            ``truncated`` at ``t_final``. ``info`` holds ``t``, ``u``, ``q``, ``e``, ``yr``,
+            ``quantizer_switches``, ``diverged``, ``action_clipped`` and, with a constraint
+            mode, the violation degrees.
+
+        Raises:
+            gymnasium.error.ResetNeeded: the episode has ended and :meth:`reset` was not called.
+            ValueError: the action is not finite.
+        """
         if self._episode_over:
             raise gym.error.ResetNeeded("step() after the episode ended (terminated or truncated): "
                                         "call reset() first")
@@ -426,9 +459,15 @@ class QuantizedElectromechEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         """The current frame (layout in :mod:`predef_env.rendering`); reads state only.
 
-        ``"rgb_array"``: a uint8 (H, W, 3) array; ``"human"``: shows it in a window at
-        ``metadata["render_fps"]`` (also after every reset and step) and returns None.
-        Needs pygame (``pip install "predef-env[render]"``; DependencyNotInstalled otherwise).
+        Needs pygame (``pip install "predef-env[render]"``).
+
+        Returns:
+            ``"rgb_array"``: a uint8 (400, 640, 3) frame; ``"human"``: None (the frame is shown
+            in a window at ``metadata["render_fps"]``, also after every reset and step);
+            no render mode: None, with a warning.
+
+        Raises:
+            gymnasium.error.DependencyNotInstalled: pygame is missing.
         """
         if self.render_mode is None:
             gym.logger.warn("You are calling render method without specifying any render mode. "
@@ -450,6 +489,7 @@ class QuantizedElectromechEnv(gym.Env):
         return None
 
     def close(self) -> None:
+        """Close the render window, if one is open."""
         if self._window is not None:
             self._window.close()
             self._window = None
@@ -457,7 +497,12 @@ class QuantizedElectromechEnv(gym.Env):
         super().close()
 
     def resolved_config(self) -> dict[str, Any]:
-        """The config with every default filled in (written next to results)."""
+        """The config with every default filled in (written next to results).
+
+        Returns:
+            The :class:`~predef_env.env_config.EnvConfig` fields as a dict, plus the resolved
+            plant parameters, quantizer, reference, u_max and integrator substeps.
+        """
         out = to_dict(self.config)
         out["plant_resolved"] = self.plant.describe()
         out["quantizer"] = self.quantizer.to_config()

@@ -252,8 +252,16 @@ class ElectromechanicalPlant(StrictFeedbackPlant):
 def make_plant(spec: str | Mapping[str, Any] | StrictFeedbackPlant | None = "paper") -> StrictFeedbackPlant:
     """Build a plant from a preset name, a dict of overrides, or pass a plant through.
 
-    ``"paper"`` / ``"dawson1994"``; a dict ``{"preset": "dawson1994", "L": 0.03, ...}`` starts
-    from the preset (default ``"paper"``) and overrides any :class:`ElectromechParams` field.
+    Args:
+        spec: ``"paper"`` / ``"dawson1994"``; a dict ``{"preset": "dawson1994", "L": 0.03, ...}``
+            starts from the preset (default ``"paper"``) and overrides any
+            :class:`ElectromechParams` field; a plant is returned as it is.
+
+    Returns:
+        The plant.
+
+    Raises:
+        ConfigError: an unknown preset or field, or a parameter out of range.
     """
     if spec is None:
         spec = "paper"

@@ -436,7 +436,15 @@ _KINDS = {
 def make_quantizer(spec: Mapping[str, Any] | Quantizer | str | None) -> Quantizer:
     """Build a quantizer: ``None`` (no quantization), a name, or ``{"kind": ..., **params}``.
 
-    A dict without ``kind`` is the hysteresis quantizer, e.g. ``{"rho": 0.96, "u_min": 0.99}``.
+    Args:
+        spec: None, a kind name, or a dict; a dict without ``kind`` is the hysteresis
+            quantizer, e.g. ``{"rho": 0.96, "u_min": 0.99}``; a quantizer is returned as it is.
+
+    Returns:
+        The quantizer (:class:`IdentityQuantizer` for None).
+
+    Raises:
+        ConfigError: an unknown kind or key, or a parameter out of range.
     """
     if spec is None or spec in ("none", "identity") or (
             isinstance(spec, Mapping) and spec.get("kind") in ("none", "identity") and len(spec) == 1):

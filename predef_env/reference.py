@@ -340,7 +340,15 @@ _KINDS = {
 def make_reference(spec: str | Mapping[str, Any] | Reference | None = None) -> Reference:
     """Build a reference from a name (``"sine"``), a dict ``{"kind": ..., **params}``, or pass one through.
 
-    ``None`` gives the paper's y_r = sin t.
+    Args:
+        spec: a kind name, a dict, a reference (returned as it is), or None for the paper's
+            y_r = sin t.
+
+    Returns:
+        The reference.
+
+    Raises:
+        ConfigError: an unknown kind or key, or a parameter out of range.
     """
     if spec is None:
         return SineReference()

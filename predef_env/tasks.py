@@ -102,7 +102,12 @@ TASKS: dict[str, dict[str, Any]] = {RL_ENV_ID: rl_task(False), RL_ROBUST_ENV_ID:
 
 @cache
 def reference_returns() -> dict[str, Any]:
-    """The stored reference returns (``predef_env/data/reference_returns.json``)."""
+    """The stored reference returns (``predef_env/data/reference_returns.json``).
+
+    Returns:
+        ``{"command", "convention", "tasks": {env_id: {"episodes", "master_seed", "seeds",
+        "zero", "oracle"}}}``, each policy entry with its ``mean_return``.
+    """
     text = resources.files("predef_env").joinpath("data/reference_returns.json").read_text()
     return json.loads(text)
 
@@ -111,7 +116,21 @@ def normalized_score(env_id: str, episode_return: float) -> float:
     """100 (R - R_zero) / (R_oracle - R_zero), the D4RL convention, for an RL id.
 
     R_zero and R_oracle are the mean episode returns of the zero-voltage policy and of the
-    model oracle over the stored seeds. Raises ConfigError for an id without reference returns.
+    model oracle over the stored seeds.
+
+    Args:
+        env_id: an RL id, e.g. ``"predef_env/QuantizedElectromechRL-v0"``.
+        episode_return: an undiscounted episode return on that id.
+
+    Returns:
+        The score: 0 for the zero-voltage policy, 100 for the oracle.
+
+    Raises:
+        ConfigError: ``env_id`` has no reference returns.
+
+    Example:
+        >>> round(normalized_score("predef_env/QuantizedElectromechRL-v0", -2027.3))
+        0
     """
     table = reference_returns()["tasks"]
     if env_id not in table:

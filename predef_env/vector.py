@@ -215,9 +215,16 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset all sub-environments (or those in ``options["reset_mask"]``).
 
-        seed: None (keep each generator; fresh ones from entropy), an int s (seeds s+i, as
-        :class:`~gymnasium.vector.SyncVectorEnv`) or a list of N ints/None. options:
-        ``x0`` ((m,) or (N, m), rad, rad/s, rad/s^2) and ``reset_mask`` ((N,) bool).
+        Args:
+            seed: None (keep each generator; fresh ones from entropy), an int s (seeds s+i, as
+                :class:`~gymnasium.vector.SyncVectorEnv`) or a list of N ints/None.
+            options: ``x0`` ((m,) or (N, m), rad, rad/s, rad/s^2) and ``reset_mask`` ((N,) bool).
+
+        Returns:
+            ``(observations, infos)``: an (N, 2m+4) array and the batched info dict.
+
+        Raises:
+            ConfigError: an unknown option, or an ``x0`` of the wrong shape or out of bounds.
         """
         n = self.num_envs
         seeds, idx, options = reset_arguments(seed, options, n, ("x0",))
@@ -272,7 +279,18 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
     # --- step ----------------------------------------------------------------------------
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
-        """Advance every sub-environment one control period dt with its action u (rad/s^3)."""
+        """Advance every sub-environment one control period dt with its action.
+
+        Args:
+            actions: (N,) or (N, 1) array of u (rad/s^3, or supply fractions on the RL ids).
+
+        Returns:
+            ``(observations, rewards, terminations, truncations, infos)``, each batched over
+            the N rows; ended rows are reset by the autoreset mode.
+
+        Raises:
+            gymnasium.error.ResetNeeded: :meth:`reset` was not called first.
+        """
         if self._needs_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
         n, mode = self.num_envs, self._autoreset_mode
@@ -430,8 +448,11 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
     def render(self) -> tuple[np.ndarray, ...] | None:
         """Frames of sub-environments 0..render_envs-1 (:mod:`predef_env.vector_render`).
 
-        ``"rgb_array"``: a tuple of uint8 (H, W, 3) arrays; ``"human"``: shows them in a
-        grid (also after every reset and step) and returns None. Reads state only.
+        Reads state only.
+
+        Returns:
+            ``"rgb_array"``: a tuple of uint8 (H, W, 3) frames; ``"human"``: None (they are
+            shown in a grid, also after every reset and step); no render mode: None.
         """
         if self.render_mode is None:
             gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' to "
@@ -440,11 +461,17 @@ class QuantizedElectromechVectorEnv(gym.vector.VectorEnv):
         return self._frames.render(self._row_plant)
 
     def close_extras(self, **kwargs: Any) -> None:
+        """Close the render window, if one is open."""
         if self._frames is not None:
             self._frames.close()
 
     def resolved_config(self) -> dict[str, Any]:
-        """The template single env's resolved config plus num_envs and the autoreset mode."""
+        """The template single env's resolved config plus num_envs and the autoreset mode.
+
+        Returns:
+            :meth:`QuantizedElectromechEnv.resolved_config` with ``num_envs``,
+            ``autoreset_mode``, ``max_episode_steps`` and ``backend`` added.
+        """
         out = self._env.resolved_config()
         out["num_envs"] = self.num_envs
         out["autoreset_mode"] = self._autoreset_mode.value

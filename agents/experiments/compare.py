@@ -94,6 +94,23 @@ def compare(run_cfg: RunConfig | str | Path | None, policies: Sequence[str],
     the :data:`MIN_TIME_COLUMNS` (T_min of each episode's start, its parameter draw and
     reference: :func:`agents.experiments.min_time.min_times`; the per-episode T_min goes to
     ``min_time.csv``).
+
+    Args:
+        run_cfg: a run config or its YAML path (None: see above).
+        policies: POLICY specs, each optionally ``LABEL=SPEC``.
+        out: output folder (None: write nothing).
+        episodes: episodes per policy, the same seeded episodes for every policy.
+        seed: master seed.
+        fixed_x0: start every episode at the run config's ``x0``.
+        batched: see above.
+        overwrite: replace an ``out`` that already holds files.
+        progress: see above.
+        env_id: the registered id an SB3 zip was trained on (as for
+            :func:`~agents.experiments.evaluate.evaluate`).
+        min_time: see above.
+
+    Returns:
+        One row per policy: ``policy`` plus its summary statistics, unformatted.
     """
     if out is not None:
         check_run_dir(out, overwrite)

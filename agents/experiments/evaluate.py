@@ -148,15 +148,16 @@ def evaluate(policy_spec: str, run_cfg: RunConfig | str | Path | None = None, ep
         env_id: the registered id an SB3 zip was trained on (``--env``), which is then the
             evaluated environment (see :func:`default_run_config`).
 
-    Returns the summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
-    :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
-    the mean of ``settled_by_T`` is the settled fraction) and ``ended_early`` (an episode
-    shorter than t_final: ended at a physical limit or diverged; it counts as not settled),
-    plus ``n_episodes``, ``policy``,
-    ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
-    ``resolved_config``, and for a policy that solves an optimisation problem per step (the
-    MPC) ``solver_stats`` (its counts: steps, QP solves, failures, safe-input steps). Worst
-    is the max except for ``return`` and ``settled_by_T`` (min).
+    Returns:
+        The summary: ``{metric: {mean, std, median, worst, cvar10}}`` for every key of
+        :meth:`Trajectory.metrics` (``iae``, ``rmse``, ``settling_time`` ...; booleans as 0/1, so
+        the mean of ``settled_by_T`` is the settled fraction) and ``ended_early`` (an episode
+        shorter than t_final: ended at a physical limit or diverged; it counts as not settled),
+        plus ``n_episodes``, ``policy``,
+        ``policy_spec``, ``config``, ``seed``, ``band`` (rad), ``metrics`` (the metric names),
+        ``resolved_config``, and for a policy that solves an optimisation problem per step (the
+        MPC) ``solver_stats`` (its counts: steps, QP solves, failures, safe-input steps). Worst
+        is the max except for ``return`` and ``settled_by_T`` (min).
     """
     run_cfg, path = default_run_config(run_cfg, [policy_spec], env_id)
     with (contextlib.nullcontext() if out is None else run_directory(out, overwrite, config=run_cfg)) as tmp:

@@ -126,18 +126,36 @@ def montecarlo(run_cfg: RunConfig | str | Path | None, n: int = 1000, seed: int 
     random directions, eta_hat0 ~ U(eta_range) per component). All runs are stepped together
     (:func:`run_batch`) to the run config's t_final.
 
-    Summary keys: ``settling_times`` (s, one per start state, input order; ``Infinity`` =
-    never settles), ``predefined_time`` (T_j, s), ``band`` (rad), ``fraction_settled_by_T``,
-    ``norms`` (||x0||_2), ``diverged`` (count), ``n``, ``verdict``, ``max_abs_error_after_T``
-    (rad, per run), ``settling_time_summary`` (mean/std/median/worst/cvar10), ``x0_source``,
-    ``eta_hat0_source``, ``t_final``, ``policy``, ``config``, ``backend``, and for an
-    optimising policy (the MPC) ``solver_stats``. ``out`` also gets
-    ``start_states.npy`` ((n, 2m): x0 then eta_hat0), ``timing.json`` (wall time, kept out of
-    the summary so that it is deterministic), ``settling_vs_norm.png``, ``settling_hist.png``
-    and ``maxerr_vs_norm.png`` (max |e| over t >= T_j against ||x0||). ``run_cfg`` None: a
-    trained-model ``policy_spec`` directory's own run config
-    (:func:`~agents.experiments.evaluate.default_run_config`); learned policies run batched
-    like the analytic one (one ``predict`` on all N observations per step).
+    Args:
+        run_cfg: a run config or its YAML path; None: the trained-model ``policy_spec``'s own.
+        n: number of start states drawn (ignored with ``x0_file``).
+        seed: seed of the draw.
+        x0_file: start states to use instead (``.npy`` or ``.csv``).
+        out: output folder (None: write nothing).
+        band: settling band in rad (default: the run config's).
+        policy_spec: a POLICY spec (:func:`agents.policy.load_policy`).
+        norm_range: ||x0||_2 range of the draw.
+        eta_range: eta_hat0 range of the draw (None: the controller's own eta_hat0).
+        vector: ``"vector"`` (one batched vector env), ``"serial"`` (single envs) or ``"auto"``.
+        plots: write the three figures.
+        overwrite: replace an ``out`` that already holds files.
+        progress: a progress bar over the steps (on a terminal only).
+        env_id: the registered id an SB3 zip was trained on (as for
+            :func:`~agents.experiments.evaluate.evaluate`).
+
+    Returns:
+        The summary. Its keys: ``settling_times`` (s, one per start state, input order; ``Infinity`` =
+        never settles), ``predefined_time`` (T_j, s), ``band`` (rad), ``fraction_settled_by_T``,
+        ``norms`` (||x0||_2), ``diverged`` (count), ``n``, ``verdict``, ``max_abs_error_after_T``
+        (rad, per run), ``settling_time_summary`` (mean/std/median/worst/cvar10), ``x0_source``,
+        ``eta_hat0_source``, ``t_final``, ``policy``, ``config``, ``backend``, and for an
+        optimising policy (the MPC) ``solver_stats``. ``out`` also gets
+        ``start_states.npy`` ((n, 2m): x0 then eta_hat0), ``timing.json`` (wall time, kept out of
+        the summary so that it is deterministic), ``settling_vs_norm.png``, ``settling_hist.png``
+        and ``maxerr_vs_norm.png`` (max |e| over t >= T_j against ||x0||). ``run_cfg`` None: a
+        trained-model ``policy_spec`` directory's own run config
+        (:func:`~agents.experiments.evaluate.default_run_config`); learned policies run batched
+        like the analytic one (one ``predict`` on all N observations per step).
     """
     if out is not None:
         check_run_dir(out, overwrite)  # refused before computing

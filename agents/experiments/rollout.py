@@ -80,6 +80,18 @@ def run_episode(env: QuantizedElectromechEnv, policy: Any, seed: int | None = No
 
     The policy is reset first (``policy.reset(seed)`` if it has one); its ``predict`` gets the
     raw observation and is called once per control step.
+
+    Args:
+        env: the (unwrapped) environment.
+        policy: anything with the :class:`~agents.policy.Policy` ``predict``.
+        seed: the episode's seed (``env.reset(seed=...)`` and ``policy.reset``).
+        x0: a fixed start state (rad, rad/s, rad/s^2); None draws one.
+        progress: a progress bar over the steps (on a terminal only).
+        deterministic: passed to ``predict``.
+
+    Returns:
+        The trajectory (times, states, reference, u, Q(u), rewards, info flags) with its
+        :meth:`Trajectory.metrics`.
     """
     base = env.unwrapped if hasattr(env, "unwrapped") else env
     options = None if x0 is None else {"x0": list(x0)}

@@ -236,6 +236,13 @@ def make_rescaled_env(env: gym.Env, u_limit: float | None = None) -> gym.Env:
     ``ClipAction`` is not stacked on top: since Gymnasium 1.0 it advertises an unbounded action
     space, which SAC/TD3 reject; clipping happens in :class:`LimitActionSpace` (a outside
     [-1, 1] maps outside [-u_limit, u_limit] and is clipped there, which is the same thing).
+
+    Args:
+        env: the environment (u in rad/s^3, or supply fractions on the RL ids).
+        u_limit: the bound a = 1 maps to, rad/s^3 (None: the environment's).
+
+    Returns:
+        The wrapped environment, action space ``Box(-1, 1, (1,))``.
     """
     return RescaleAction(LimitActionSpace(env, u_limit), np.float32(-1.0), np.float32(1.0))
 

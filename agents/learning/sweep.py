@@ -122,6 +122,9 @@ def sweep(grid_path: str | Path, storage: str | None = None, out: str | Path | N
         db_outage_limit: seconds a database outage is ridden out (URL storages; default
             :data:`agents.learning._retry.DEFAULT_OUTAGE_LIMIT`).
 
+    Returns:
+        The grid's status after this worker stops (:func:`sweep_status`).
+
     Raises:
         ConfigError: a bad grid, an unwritable artifact folder, a storage that does not
             answer or refuses the password, a study made for another grid (before training).
@@ -316,7 +319,21 @@ def fetch(grid_path: str | Path, dest: str | Path, artifacts: str | Path, storag
 
 def sweep_status(grid_path: str | Path, storage: str | None = None, out: str | Path | None = None,
                  study: Any = None) -> dict[str, Any]:
-    """Points done, running (with their workers) and left, and failed attempts."""
+    """Points done, running (with their workers) and left, and failed attempts.
+
+    Args:
+        grid_path: the grid YAML.
+        storage: the study's SQLAlchemy URL (None: ``OUT/study.log``).
+        out: replaces the grid's ``out``.
+        study: an open Optuna study (None: opened from ``storage``).
+
+    Returns:
+        ``{"study", "out", "points", "done", "running", "left", "failed_attempts",
+        "running_points", "left_points"}``.
+
+    Raises:
+        ConfigError: no sweep of this grid has started yet.
+    """
     from optuna.trial import TrialState
 
     grid = load_grid(grid_path, out)

@@ -148,6 +148,13 @@ def train(algo: str, residual: bool = False, config_path: str | Path | None = No
     directory) is checked before training starts. ``model.zip`` and ``train_summary.json``
     (written last) appear only when training completes; an interrupted run leaves only
     ``checkpoints/`` (continue it with ``resume``).
+
+    Returns:
+        The train summary, as written to ``out/train_summary.json`` (the resolved config,
+        env steps run, wall time, the best and final evaluations).
+
+    Raises:
+        ConfigError: a bad setting or run directory, found before anything is built.
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList
