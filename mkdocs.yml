@@ -79,6 +79,7 @@ nav:
       - Tasks and the normalised score: tasks.md
       - Controllers: controllers.md
       - Learning: learning.md
+      - Trained policies: policies.md
       - Command line: cli.md
   - Results:
       - Does the paper reproduce?: results/paper.md
