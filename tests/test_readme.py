@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from tests.conftest import ROOT
+from agents.paths import PROJECT_ROOT as ROOT
 
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 # wording that only makes sense to someone who read the tracker: say what is measured instead
