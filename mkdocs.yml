@@ -80,6 +80,7 @@ nav:
       - Controllers: controllers.md
       - Learning: learning.md
       - Trained policies: policies.md
+      - "Reliability: what a fault costs": reliability.md
       - Command line: cli.md
   - Results:
       - Does the paper reproduce?: results/paper.md
