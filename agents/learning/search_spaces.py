@@ -34,7 +34,7 @@ def _action_scale(trial: Any, residual: bool) -> dict[str, Any]:
 
 
 def _ppo_space(trial: Any, residual: bool) -> dict[str, Any]:
-    # n_steps is per env: the shipped config steps 64 envs in one batch (issue 11), so the
+    # n_steps is per env: the shipped config steps 64 envs in one batch, so the
     # rollout is n_steps x 64 samples (1024-8192) and a minibatch 256-2048 of them; rl_zoo3's
     # 256-2048 steps per env would make one rollout 16k-131k samples.
     hp = {

@@ -38,7 +38,7 @@ residual:
   hyperparams: {}
 hyperparams:
   policy: MlpPolicy
-  # Speed (issue 11): 64 envs x 64 steps = 4096 samples per update (was 4 x 512 = 2048), and
+  # Speed: 64 envs x 64 steps = 4096 samples per update (was 4 x 512 = 2048), and
   # minibatches of 1024 for 5 epochs: 20 gradient steps per update instead of 160, i.e. 16x
   # fewer per sample. A 0.64 s rollout per env is shorter than the 1 s horizon (gamma), so
   # GAE bootstraps from the value function there (SB3 does, as for any truncated rollout).

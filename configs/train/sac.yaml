@@ -42,7 +42,7 @@ hyperparams:
   learning_starts: 1000
   tau: 0.005
   gamma: 0.99
-  # Speed (issue 11): 4 envs, one vector step (4 transitions) then 2 gradient steps: an
+  # Speed: 4 envs, one vector step (4 transitions) then 2 gradient steps: an
   # update-to-data ratio of 0.5 instead of 1 (fewer gradient steps per env step buys speed;
   # SB3's defaults are 1 env, train_freq 1, gradient_steps 1).
   train_freq: 1                  # vector steps (4 transitions each)
