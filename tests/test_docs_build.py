@@ -81,3 +81,31 @@ def test_cli_page_markdown_from_the_parser():
     md = module.render(parser)
     assert "## `predef simulate`" in md
     assert "| `--made-up-flag` `MADE_UP_FLAG` | `3` | a flag the page never saw |" in md
+
+
+# A repository path as the pages write it (`studies/tj_sweep/run.sh`, results/rl/best/...): it
+# must exist, so a moved script or a pruned result cannot leave a page pointing at nothing.
+_REPO_PATH = re.compile(r"(?<![\w./\]-])(?<!\]\()"
+                        r"((?:results|studies|configs|benchmarks|docs|predef_env|agents|tests)"
+                        r"/[\w./-]*\w)(?![\w*{<\[])")
+# the diary records what each day ran, under the names of that day
+HISTORICAL = {"docs/RL_RESULTS.md"}
+
+
+def _named_paths(text: str) -> set[str]:
+    out = set()
+    for m in _REPO_PATH.finditer(text):
+        path = m.group(1)
+        if path.startswith("predef_env/Quantized") or re.search(r"[A-Z]{3,}", path):
+            continue  # an env id, or a placeholder such as results/rl/NAME
+        out.add(path)
+    return out
+
+
+@pytest.mark.parametrize("page", ["README.md", *sorted(
+    p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").rglob("*.md")
+    if p.relative_to(ROOT).as_posix() not in HISTORICAL)])
+def test_paths_the_pages_name_exist(page: str):
+    missing = sorted(p for p in _named_paths((ROOT / page).read_text(encoding="utf-8"))
+                     if not (ROOT / p).exists())
+    assert not missing, f"{page} names paths that do not exist: {missing}"
