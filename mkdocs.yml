@@ -78,6 +78,7 @@ nav:
       - The environment: environment.md
       - Tasks and the normalised score: tasks.md
       - Controllers: controllers.md
+      - Prescribed-time control: prescribed_time.md
       - Model predictive control: mpc.md
       - Learning: learning.md
       - Trained policies: policies.md
