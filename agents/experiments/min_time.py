@@ -380,7 +380,8 @@ def min_time(run_cfg: RunConfig | str | Path, n: int | None = 100, seed: int = 0
         x0_file: .npy/.csv of start states, shape (n, 3) or (n, 6).
         out: folder for summary.json and min_time.csv (None: write nothing).
         band: settling band (rad; default the run config's).
-        t_max, hold: see :func:`min_times`.
+        t_max: see :func:`min_times`.
+        hold: see :func:`min_times`.
         norm_range: ||x0|| range of the draw (log-uniform).
         overwrite: replace an ``out`` that holds files.
         progress: a progress bar (on a terminal only).
