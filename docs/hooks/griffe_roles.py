@@ -20,6 +20,11 @@ _LITERAL = re.compile(r"(\S)::$", re.MULTILINE)
 _BORDER = re.compile(r"^\s*=+( +=+)+\s*$")
 
 
+def _table_ends(lines: list[str], k: int) -> bool:
+    """Line k is a border followed by a blank line or the end: a simple table's last line."""
+    return bool(_BORDER.match(lines[k])) and (k + 1 == len(lines) or not lines[k + 1].strip())
+
+
 def _tables(text: str) -> str:
     """Each reST simple table (from its top border to the border before a blank line) in a
     fenced text block, so its columns keep their alignment."""
@@ -31,7 +36,7 @@ def _tables(text: str) -> str:
             continue
         indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
         j = i + 1
-        while j < len(lines) and not (_BORDER.match(lines[j]) and (j + 1 == len(lines) or not lines[j + 1].strip())):
+        while j < len(lines) and not _table_ends(lines, j):
             j += 1
         out += [f"{indent}```text", *lines[i : j + 1], f"{indent}```"]
         i = j + 1
