@@ -62,7 +62,8 @@ class Policy(Protocol):
     def reset(self, seed: int | None = None) -> None:
         """Return the internal state to its initial value (start of an episode).
 
-        ``seed`` seeds any randomness of the policy; deterministic policies ignore it.
+        Args:
+            seed: seeds any randomness of the policy; deterministic policies ignore it.
         """
         ...
 
@@ -73,12 +74,19 @@ class Policy(Protocol):
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        """Action for ``observation`` (shape (obs_dim,) or (n_envs, obs_dim)).
+        """Action for ``observation``, with Stable-Baselines3's ``predict`` signature.
 
-        Returns ``(action, state)`` as SB3 does: ``action`` has shape (act_dim,) or
-        (n_envs, act_dim); ``state`` is the recurrent state to pass back in next time (None
-        for policies without one). ``episode_start`` (n_envs,) flags environments whose
-        episode has just begun, so a stateful policy can reset those rows.
+        Args:
+            observation: shape (obs_dim,) or (n_envs, obs_dim).
+            state: the recurrent state returned by the previous call (None at first).
+            episode_start: (n_envs,) flags of environments whose episode has just begun, so
+                a stateful policy can reset those rows.
+            deterministic: the mean action (stochastic policies sample otherwise).
+
+        Returns:
+            ``(action, state)`` as SB3 does: ``action`` of shape (act_dim,) or
+            (n_envs, act_dim); ``state`` to pass back in next time (None for policies
+            without one).
         """
         ...
 

@@ -371,8 +371,18 @@ def _jsonable(value: Any) -> Any:
 def load_exported(source: str | os.PathLike | bytes, fmt: str | None = None):
     """An exported file as a function ``(obs, u_base=None) -> action`` (numpy in and out), run
     by onnxruntime (``.onnx``) or ``torch.jit`` (``.pt``/``torchscript``); the inference the
-    file's users run, without this project. ``source`` is a path or the file's bytes (then
-    ``fmt`` says which)."""
+    file's users run, without this project.
+
+    Args:
+        source: the file's path, or its bytes (then ``fmt`` says which format).
+        fmt: ``"onnx"`` or ``"torchscript"`` (None: from the path's suffix).
+
+    Returns:
+        The function ``(obs, u_base=None) -> action``.
+
+    Raises:
+        ConfigError: the runtime the format needs is not installed.
+    """
     if fmt is None:
         fmt = "onnx" if str(source).endswith(".onnx") else "torchscript"
     if fmt == "onnx":

@@ -176,12 +176,34 @@ class ResidualActionWrapper(gym.Wrapper):
 
     # --- Gymnasium API --------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset the environment and the base controller (``base_policy.reset(seed)``).
+
+        Args:
+            seed: passed to the environment's ``reset`` and to the base controller.
+            options: passed to the environment's ``reset``.
+
+        Returns:
+            The environment's ``(observation, info)``, the observation as this wrapper
+            shapes it.
+        """
         obs, info = self.env.reset(seed=seed, options=options)
         if hasattr(self.base_policy, "reset"):
             self.base_policy.reset(seed)
         return self._observe(obs), info
 
     def step(self, action):
+        """Apply u = u_base + action_scale a: u_base is the base controller's action on the
+        last observation (clipped to the env's bound with ``clip_base``), a is clipped to [-1, 1].
+
+        Args:
+            action: the residual a, shape (1,).
+
+        Returns:
+            The environment's ``(observation, reward, terminated, truncated, info)``.
+
+        Raises:
+            RuntimeError: :meth:`reset` was not called first.
+        """
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.action_space.shape), -1.0, 1.0)
