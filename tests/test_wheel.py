@@ -166,7 +166,7 @@ def test_readme_rl_snippet_runs_under_1_gib(rl_venv, tmp_path):
     assert video.stat().st_size > 10_000
     imageio = pytest.importorskip("imageio.v2")  # in this checkout's dev extra, not the venv's
     with imageio.get_reader(video) as reader:
-        assert 450 <= reader.count_frames() <= 501  # the capped clip, not the 4,000-step episode
+        assert 180 <= reader.count_frames() <= 201  # the capped clip, not the 4,000-step episode
 
 
 @pytest.mark.slow
