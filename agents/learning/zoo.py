@@ -283,14 +283,7 @@ class SB3Policy:
 
     def features(self, obs: np.ndarray) -> np.ndarray:
         """The network's input for observations ``obs`` (n, d) of the env."""
-        if self.obs_wrappers:
-            rows = []
-            for row in obs:
-                for w in self.obs_wrappers:
-                    row = w.observation(row)
-                rows.append(np.asarray(row))
-            obs = np.stack(rows)
-        obs = np.asarray(obs, dtype=np.float32)
+        obs = np.asarray(_rowwise(obs, [w.observation for w in self.obs_wrappers]), dtype=np.float32)
         if self.vecnormalize is not None and self.vecnormalize.norm_obs:
             obs = self.vecnormalize.normalize_obs(obs)
         return np.asarray(obs, dtype=np.float32)  # what SB3 feeds its float32 network
@@ -310,14 +303,7 @@ class SB3Policy:
         else:
             a, _ = self.model.predict(feat, deterministic=deterministic)
         a = np.asarray(a).reshape(feat.shape[0], *self.action_space.shape)
-        if self.action_wrappers:
-            rows = []
-            for row in a:
-                for w in self.action_wrappers:
-                    row = w.action(row)
-                rows.append(np.asarray(row))
-            a = np.stack(rows)
-        a = np.asarray(a, dtype=np.float32)
+        a = np.asarray(_rowwise(a, [w.action for w in self.action_wrappers]), dtype=np.float32)
         return (a[0] if single else a), state
 
 
@@ -362,3 +348,16 @@ def load_sb3_policy(path: str | Path, env: Any, zoo: bool = False,
     env_id = env_id or getattr(spec, "id", None)
     vn = path.parent / "vecnormalize.pkl"
     return SB3Policy(path, env, env_id, None, vn if vn.is_file() else None, name=str(path))
+
+
+def _rowwise(batch: np.ndarray, maps: list[Any]) -> np.ndarray:
+    """``batch`` with the single-env wrapper maps applied in order to each row (a wrapper's
+    ``observation``/``action`` takes one env's value, as rl_zoo3 builds them)."""
+    if not maps:
+        return batch
+    rows = []
+    for row in batch:
+        for f in maps:
+            row = f(row)
+        rows.append(np.asarray(row))
+    return np.stack(rows)
