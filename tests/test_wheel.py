@@ -4,8 +4,8 @@ virtual environment and run from an empty folder (no checkout on the path).
 The slow tests share one venv (torch first, as CI installs it, then the wheel; pip's cache
 makes the rest quick): ``predef train`` with a shipped tuned config by name; with the ``rl``
 extra the README's "RL in ten lines" snippet (only ``.learn(100_000)`` -> ``.learn(256)``)
-under 1 GiB of peak memory, and its rl_zoo3 train (``-n 256`` added) and enjoy commands, both
-read from the README at test time. The fast tests check the pieces that make that work.
+under 1 GiB of peak memory, and the learning page's rl_zoo3 train (``-n 256`` added) and enjoy
+commands, both read from the docs at test time. The fast tests check the pieces that make that work.
 """
 
 from __future__ import annotations
@@ -151,13 +151,22 @@ def test_readme_rl_snippet_runs_under_1_gib(rl_venv, tmp_path):
     (code,) = _blocks(_readme_section("RL in ten lines"), "python")
     assert code.count(".learn(100_000)") == 1
     (tmp_path / "snippet.py").write_text(code.replace(".learn(100_000)", ".learn(256)"))
+    # The snippet's own peak, read inside it: VmHWM is the high-water mark of its address space
+    # since exec, and RUSAGE_CHILDREN covers the ffmpeg that encodes the video. (The rusage that
+    # wait4 returns here would not do: ru_maxrss survives fork and exec, so a child of this
+    # pytest process starts at pytest's own resident size, over 1 GiB late in a full CI run.)
+    (tmp_path / "measure.py").write_text(
+        "import resource, runpy\n"
+        "runpy.run_path('snippet.py', run_name='__main__')\n"
+        "hwm = next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:'))\n"
+        "kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss\n"
+        "open('peak_kib.txt', 'w').write(str(max(hwm, kids)))\n")
     with open(tmp_path / "out.log", "w") as out:
-        proc = subprocess.Popen(["python", "snippet.py"], cwd=tmp_path, env=rl_venv, stdout=out,
-                                stderr=subprocess.STDOUT)
-        _, status, usage = os.wait4(proc.pid, 0)  # usage: this process (and ffmpeg under it)
+        proc = subprocess.run(["python", "measure.py"], cwd=tmp_path, env=rl_venv, stdout=out,
+                              stderr=subprocess.STDOUT, timeout=RUN_TIMEOUT_S)
     log = (tmp_path / "out.log").read_text()
-    assert os.waitstatus_to_exitcode(status) == 0, log[-4000:]
-    peak = usage.ru_maxrss * 1024  # KiB on Linux
+    assert proc.returncode == 0, log[-4000:]
+    peak = int((tmp_path / "peak_kib.txt").read_text()) * 1024  # KiB on Linux
     print(f"RL snippet peak memory {peak / 2**30:.2f} GiB")
     assert peak < SNIPPET_PEAK_LIMIT, f"peak memory {peak / 2**30:.2f} GiB"
     ret, score = (float(v) for v in log.strip().splitlines()[-1].split())
@@ -170,9 +179,11 @@ def test_readme_rl_snippet_runs_under_1_gib(rl_venv, tmp_path):
 
 
 @pytest.mark.slow
-def test_readme_rl_zoo3_commands_run(rl_venv, tmp_path):
-    (block,) = _blocks(_readme_section("RL in ten lines"), "bash")
-    commands = [line for line in block.splitlines() if line.startswith("python -m rl_zoo3.")]
+def test_docs_rl_zoo3_commands_run(rl_venv, tmp_path):
+    """The rl_zoo3 commands of the learning page (docs/learning.md), as a wheel user types them."""
+    text = (ROOT / "docs" / "learning.md").read_text()
+    commands = [line for block in _blocks(text, "bash") for line in block.splitlines()
+                if line.startswith("python -m rl_zoo3.")]
     assert [c.split()[2] for c in commands] == ["rl_zoo3.train", "rl_zoo3.enjoy"]
     train, enjoy = commands
     _run(f"{train} -n 256", cwd=tmp_path, env=rl_venv, what="rl_zoo3.train")

@@ -145,9 +145,15 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
     last = err.strip().splitlines()[-1]
     assert last.startswith("predef sweep: error: the study's database") and "--db-outage-limit 1" in last, err
     # stopped while training (train saved a checkpoint at that step), or, on a fast machine,
-    # after training, when the result could not be told: either way nothing is redone
+    # after training, when the result could not be told: either way nothing is redone. On a
+    # loaded machine the outage can also reach a storage call made from training itself before
+    # the heartbeat's interrupt: then the point resumes from its newest periodic checkpoint
+    # (at most one checkpoint interval redone)
     interrupted = re.search(r"interrupted at (\d+) env steps", err)
-    finished = (run / "train_summary.json").stat().st_mtime if not interrupted else None
+    summary_file = run / "train_summary.json"
+    finished = summary_file.stat().st_mtime if not interrupted and summary_file.is_file() else None
+    newest = max((int(re.search(r"rl_model_(\d+)_steps", c.name).group(1))
+                  for c in (run / "checkpoints").glob("rl_model_*_steps.zip")), default=None)
     status = sweep(path, storage=url)  # the next worker: the point is re-queued (its worker is gone)
     assert (status["done"], status["left"], status["failed_attempts"]) == (1, 0, 1)
     with (tmp_path / "out" / "results.csv").open() as fh:
@@ -156,11 +162,14 @@ def test_past_the_outage_limit_a_worker_stops_with_75_and_its_point_resumes(tmp_
     assert 2048 <= int(row["timesteps"]) < 2048 + 128, row
     if interrupted:
         assert int(row["resumed_from_steps"]) == int(interrupted.group(1)), (row, err)
+    elif finished is not None:
+        assert row["resumed_from_steps"] == "" and summary_file.stat().st_mtime == finished
     else:
-        assert row["resumed_from_steps"] == "" and (run / "train_summary.json").stat().st_mtime == finished
+        assert newest is not None and int(row["resumed_from_steps"]) == newest, (row, err)
     print(f"worker's error line {said_s:.1f} s and its exit {exited_s:.1f} s after the server stopped; "
           + (f"resumed from {interrupted.group(1)} env steps, the step it stopped at" if interrupted
-             else "its finished run was taken as it was"))
+             else "its finished run was taken as it was" if finished is not None
+             else f"resumed from its newest checkpoint ({newest} env steps)"))
 
 
 def test_a_wrong_password_is_refused_before_training(tmp_path, postgres_server, capsys):
