@@ -10,7 +10,9 @@ from predef_env.config import ConfigError
 
 
 def _add_sweep(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--grid", required=True, help="grid YAML (configs/sweeps/NAME.yaml)")
+    p.add_argument("--grid", required=True,
+                   help="grid YAML (a study's, e.g. studies/rl_baselines/grid.yaml, or "
+                        "configs/sweeps/tiny.yaml)")
     p.add_argument("--storage", default=None,
                    help="SQLAlchemy URL shared by all workers, e.g. postgresql://user:pw@host/db "
                         "(default: OUT/study.log)")

@@ -1,6 +1,6 @@
 """Experiment grids on an Optuna study: ``predef sweep``, run by any number of workers.
 
-``predef sweep --grid configs/sweeps/NAME.yaml [--storage URL] [--out DIR] [--status]``. The
+``predef sweep --grid studies/rl_baselines/grid.yaml [--storage URL] [--out DIR] [--status]``. The
 grid YAML is :mod:`agents.learning.grid`'s (its docstring shows every key).
 
 Engine: each grid point is one trial of the study, added once as a WAITING trial by the
