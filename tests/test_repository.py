@@ -1,10 +1,8 @@
 """The repository itself: no absolute machine path in any tracked file, results/ holds data only
 and stays within its budget.
 
-Every tracked file is read (zip members included: an SB3 model's ``data`` member records its
-``tensorboard_log``), except the files ``results/PENDING_DELETION.txt`` lists: model files no doc,
-test or ``results/rl/best`` loads, still committed because one commit's diff is kept small; the
-list may only name tracked files, so it shrinks as they go.
+Every tracked file is read, with no exemption (zip members included: an SB3 model's ``data``
+member records its ``tensorboard_log``, so a model file trained here and committed as is fails).
 """
 
 from __future__ import annotations
@@ -22,13 +20,10 @@ from agents.paths import PROJECT_ROOT
 # an absolute path on a machine: a folder below /work, /root, /home, /tmp, /Users or /mnt
 ABSOLUTE = re.compile(rb"(?<![\w.~-])/(?:" + b"|".join((b"work", b"root", b"home", b"tmp", b"Users", b"mnt"))
                       + rb")/[\w.+-]+")
-PENDING = PROJECT_ROOT / "results" / "PENDING_DELETION.txt"
-# results/ now: 957 tracked files, 193.5 MB, of which the 427 pending model files are 172.9 MB
-# and the data the docs cite (tables, summaries, figures, 5 models) 20.6 MB. The next commits
-# delete the pending files: then MAX_RESULTS_MB comes down to 40.
+# results/ now: 546 tracked files, 21.0 MB (tables, summaries, figures and the few model files a
+# doc, a test or results/rl/best loads); the budget leaves room for a few more studies' tables.
 MAX_RESULTS_FILES = 1000
-MAX_RESULTS_MB = 195.0
-MAX_RESULTS_MB_WITHOUT_PENDING = 40.0
+MAX_RESULTS_MB = 40.0
 
 
 def _tracked() -> list[str]:
@@ -37,11 +32,6 @@ def _tracked() -> list[str]:
     out = subprocess.run(["git", "ls-files", "-z"], cwd=PROJECT_ROOT, check=True,
                          capture_output=True).stdout.decode()
     return [f for f in out.split("\0") if f and (PROJECT_ROOT / f).is_file()]
-
-
-def _pending() -> set[str]:
-    lines = PENDING.read_text().splitlines() if PENDING.is_file() else []
-    return {line.strip() for line in lines if line.strip() and not line.startswith("#")}
 
 
 def _absolute_paths(path: Path) -> list[str]:
@@ -57,20 +47,12 @@ def _absolute_paths(path: Path) -> list[str]:
 
 
 def test_no_tracked_file_holds_an_absolute_machine_path():
-    pending = _pending()
     found = {}
     for f in _tracked():
-        if f in pending:
-            continue
         hits = _absolute_paths(PROJECT_ROOT / f)
         if hits:
             found[f] = hits[:3]
     assert not found, "\n".join(f"{f}: {h}" for f, h in list(found.items())[:30])
-
-
-def test_the_pending_list_names_only_tracked_files():
-    missing = sorted(_pending() - set(_tracked()))
-    assert not missing, f"{PENDING.name} names files that are not tracked: {missing[:10]}"
 
 
 def test_the_absolute_path_check_sees_paths_in_text_and_zip_members(tmp_path):
@@ -88,8 +70,6 @@ def test_results_hold_data_only_within_budget():
     files = [f for f in _tracked() if f.startswith("results/")]
     code = [f for f in files if f.endswith((".py", ".sh"))]
     assert not code, f"code under results/ (it belongs in studies/): {code}"
-    assert len(files) <= MAX_RESULTS_FILES
-    size = {f: (PROJECT_ROOT / f).stat().st_size for f in files}
-    pending = _pending()
-    assert sum(size.values()) / 1e6 <= MAX_RESULTS_MB
-    assert sum(v for f, v in size.items() if f not in pending) / 1e6 <= MAX_RESULTS_MB_WITHOUT_PENDING
+    assert len(files) <= MAX_RESULTS_FILES, f"{len(files)} files under results/"
+    megabytes = sum((PROJECT_ROOT / f).stat().st_size for f in files) / 1e6
+    assert megabytes <= MAX_RESULTS_MB, f"results/ holds {megabytes:.1f} MB"
