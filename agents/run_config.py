@@ -130,7 +130,8 @@ def _match_env(data: dict[str, Any], env: QuantizedElectromechEnv) -> dict[str, 
     (so the fine-rate mode changes both). ``rho`` is the env quantizer's (None if it has none
     or a quantizer without rho, which makes kappa = 0 in (51)).
     """
-    return {**data, "dt": env.dt, "rho": getattr(env.quantizer, "rho", None)}
+    base = getattr(env, "unwrapped", env)  # gym.make's wrappers do not forward dt or quantizer
+    return {**data, "dt": base.dt, "rho": getattr(base.quantizer, "rho", None)}
 
 
 def resolve_run_config(run_cfg: RunConfig | str | Path) -> tuple[RunConfig, str | None]:

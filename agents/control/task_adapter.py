@@ -37,6 +37,20 @@ def _base(env: Any) -> Any:
     return getattr(env, "unwrapped", env)
 
 
+def _observation_width(env: Any) -> int:
+    return int(_base(env).observation_space.shape[-1])
+
+
+def check_observation(observation: Any, width: int) -> np.ndarray:
+    """``observation`` as a float array of shape (width,) or (N, width), else a ValueError
+    that says which shape was expected (numpy's broadcast error would name neither)."""
+    obs = np.asarray(observation, dtype=float)
+    if obs.ndim not in (1, 2) or obs.shape[-1] != width:
+        raise ValueError(f"observation must have shape ({width},) or (n, {width}) (the "
+                         f"environment's observation), got {obs.shape}")
+    return obs
+
+
 def needs_adapter(env: Any) -> bool:
     """Whether ``env`` observes scaled entries or takes supply-fraction actions."""
     cfg = _base(env).config
@@ -61,6 +75,7 @@ class TaskAdapter:
                           if base.config.normalize_obs else None)
         self.u_max = float(base.u_max)  # rad/s^3 at the full supply, nominal plant
         self.fraction = base.config.action_units == "supply_fraction"
+        self.obs_width = _observation_width(env)
 
     def reset(self, seed: int | None = None) -> None:
         if hasattr(self.controller, "reset"):
@@ -68,7 +83,7 @@ class TaskAdapter:
 
     def raw_observation(self, observation: Any) -> np.ndarray:
         """The raw observation (env units) of a (scaled) observation, (obs_dim,) or (N, obs_dim)."""
-        obs = np.asarray(observation, dtype=float)
+        obs = check_observation(observation, self.obs_width)
         return obs if self.obs_scale is None else obs * self.obs_scale
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
@@ -98,6 +113,7 @@ class RawObservationPolicy:
     def __init__(self, policy: Any, env: Any):
         self.policy = policy
         self.obs_scale = np.asarray(_base(env).obs_scale, dtype=float)
+        self.obs_width = _observation_width(env)
 
     def reset(self, seed: int | None = None) -> None:
         if hasattr(self.policy, "reset"):
@@ -105,7 +121,7 @@ class RawObservationPolicy:
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        raw = np.asarray(observation, dtype=float) * self.obs_scale
+        raw = check_observation(observation, self.obs_width) * self.obs_scale
         return self.policy.predict(raw, state=state, episode_start=episode_start,
                                    deterministic=deterministic)
 

@@ -57,8 +57,22 @@ def test_batched_observations_give_the_rows_actions():
         single, _ = policy.predict(obs[i])
         assert single.shape == (1,)
         np.testing.assert_allclose(single, batched[i], rtol=1e-6, atol=1e-7)
-    with pytest.raises(ValueError, match="shape"):
-        policy.predict(obs[:, :5])
+    for wrong in (obs[:, :5], obs[0, :-1], obs[None]):  # a message, not numpy's broadcast error
+        with pytest.raises(ValueError, match=r"observation must have shape \(10,\) or \(n, 10\)"):
+            policy.predict(wrong)
+
+
+@pytest.mark.parametrize("name", ["oracle", "mpc", "pid", "paper", "prescribed_time_rl"])
+def test_a_controller_acts_in_the_env_gym_make_returns(name):
+    """``env=gym.make(id)`` (wrapped in TimeLimit, OrderEnforcing...) as well as the bare env;
+    a wrong-width observation is refused with the expected shape."""
+    env = gym.make(RL)
+    obs, _ = env.reset(seed=0)
+    wrapped = load_policy(name, env=env)
+    bare = load_policy(name, env=env.unwrapped)
+    np.testing.assert_array_equal(wrapped.predict(obs)[0], bare.predict(obs)[0])
+    with pytest.raises(ValueError, match=r"observation must have shape \(10,\) or \(n, 10\)"):
+        wrapped.predict(obs[:-1])
 
 
 def test_every_name_is_listed_and_loads():
