@@ -43,7 +43,7 @@ step_compare() {  # every controller against T_min on the same 10 RL-v0 episodes
       prescribed_time=configs/controller/prescribed_time_rl.yaml \
       best_learned=results/rl/best/QuantizedElectromechRL-v0 \
     --out "$OUT/compare_rl" --overwrite --quiet
-  keep compare_rl table.md table.csv min_time.csv provenance.json
+  keep compare_rl table.md table.csv min_time.csv error.png provenance.json
 }
 
 step_summarise() {  # results/prescribed_time/summary.md from the run folders
