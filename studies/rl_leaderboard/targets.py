@@ -1,9 +1,11 @@
 """The targets of the learned-against-analytic study, read by ``predef report --targets``.
 
-1. RL-v0: the best learned policy settles 100 % of 1000 Monte Carlo starts with a worst
-   max |e| after T_j <= 0.01 rad.
-2. RL-v0: a residual on the tuned controller cuts its IAE by >= 50 % at 100 % settled.
-3. Robust-v0: the best learned IQM normalised score above every analytic controller's.
+1. The precision target (RL-v0): the best learned policy settles 100 % of 1000 Monte Carlo
+   starts with a worst max |e| after T_j <= 0.01 rad.
+2. The residual-IAE target (RL-v0): a residual on the tuned controller cuts its IAE by >= 50 %
+   at 100 % settled.
+3. The Robust-v0 target: the best learned IQM normalised score above every analytic
+   controller's.
 
 ``bash studies/rl_leaderboard/summarise.sh`` passes this file; ``predef report`` has no
 targets of its own.
@@ -16,7 +18,7 @@ import numpy as np
 from agents.experiments.policy_runs import RL_TASKS
 from agents.experiments.report import Row, run_interval
 
-MAX_ERROR_TARGET = 0.01  # rad: target 1's worst max |e| after T_j
+MAX_ERROR_TARGET = 0.01  # rad: the precision target's worst max |e| after T_j
 
 
 def targets(rows: list[Row], st: dict) -> list[tuple[str, str, str]]:

@@ -1,11 +1,12 @@
-# Issue 12's plateau grid: 5 seeds of PPO (2M env steps; from scratch, residual on the tuned and on
-# the paper controller) and SAC/TD3 (300k; from scratch, residual on the tuned controller) on
-# QuantizedElectromechRL-v0, and PPO/SAC (from scratch, residual on the tuned controller) on
-# -Robust-v0: 55 points. Any number of workers, on any number of machines, run the same command:
+# The verdict grid, with the plateau rule: 5 seeds of PPO (2M env steps; from scratch, residual on
+# the tuned and on the paper controller) and SAC/TD3 (300k; from scratch, residual on the tuned
+# controller) on QuantizedElectromechRL-v0, and PPO/SAC (from scratch, residual on the tuned
+# controller) on -Robust-v0: 55 points. Any number of workers, on any number of machines, run the
+# same command:
 #   predef sweep --grid studies/rl_leaderboard/grids/shipped_configs.yaml --storage postgresql://USER:PW@HOST/DB
 #   predef sweep --grid studies/rl_leaderboard/grids/shipped_configs.yaml --storage ... --status
 # (no --storage: the study is results/rl/verdict/study.log, committed, workers on this machine only;
-# a later session resumes it by running the same command).
+# an interrupted run resumes by running the same command).
 # After `predef tune` has written configs/train/tuned/, point each block's `config` at them
 # ({algo: configs/train/tuned/<algo>[_residual_tuned]_<task>.yaml}); that changes the grid's hash,
 # so use a new study name.

@@ -1,11 +1,12 @@
-# Issue 12's plateau grid: 5 seeds of PPO (2M env steps; from scratch, residual on the tuned and on
-# the paper controller) and SAC/TD3 (300k; from scratch, residual on the tuned controller) on
-# QuantizedElectromechRL-v0, and PPO/SAC (from scratch, residual on the tuned controller) on
-# -Robust-v0: 55 points. Any number of workers, on any number of machines, run the same command:
+# The verdict grid, with the plateau rule: 5 seeds of PPO (2M env steps; from scratch, residual on
+# the tuned and on the paper controller) and SAC/TD3 (300k; from scratch, residual on the tuned
+# controller) on QuantizedElectromechRL-v0, and PPO/SAC (from scratch, residual on the tuned
+# controller) on -Robust-v0: 55 points. Any number of workers, on any number of machines, run the
+# same command:
 #   predef sweep --grid studies/rl_leaderboard/grids/shipped_configs.yaml --storage postgresql://USER:PW@HOST/DB
 #   predef sweep --grid studies/rl_leaderboard/grids/shipped_configs.yaml --storage ... --status
 # (no --storage: the study is results/rl/verdict/study.log, committed, workers on this machine only;
-# a later session resumes it by running the same command).
+# an interrupted run resumes by running the same command).
 # Study verdict2 (this file; results/rl/verdict2) replaces the pilot study verdict (its grid is
 # studies/rl_leaderboard/grids/pilot_ppo.yaml; 5 PPO points trained under the old termination penalty of 110 and
 # before the scratch/residual action units were fixed). Changes: the RL ids' end penalty
@@ -16,7 +17,7 @@
 # measurement in docs/RL_RESULTS.md: best evaluation return 190 by 400k steps without it, 100
 # with it and -107 with it and clip_reward 1e4: the end penalty's returns of -4000 inflate the
 # running return variance that every reward is divided by); evaluations every 40k steps (PPO) / 10k (SAC, TD3); order: seed, so that a grid cut
-# short by a session holds every configuration at the first seeds.
+# short (its workers stopped before the end) holds every configuration at the first seeds.
 # After `predef tune` has written configs/train/tuned/, point each block's `config` at them
 # ({algo: configs/train/tuned/<algo>[_residual_tuned]_<task>.yaml}); that changes the grid's hash,
 # so use a new study name.

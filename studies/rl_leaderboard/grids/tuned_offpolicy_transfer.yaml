@@ -1,4 +1,4 @@
-# Issue 12, items 1-2: the tuned off-policy configs that had no grid yet, at the verdict grid's
+# Grids of the off-policy configs tuned by studies/rl_tuning that had none yet, at the verdict grid's
 # off-policy budget (300k env steps), evaluation and plateau rule, 5 seeds:
 # * SAC from scratch on -Robust-v0 with the config tuned on RL-v0 (study sac_rl_v0_i12 trial 0; in
 #   verdict_tuned2 it reaches IQM score 100.0 on RL-v0, where the shipped config scores 19.6; the

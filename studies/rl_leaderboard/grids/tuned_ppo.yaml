@@ -1,4 +1,4 @@
-# Issue 12 item 2 with the item-1 tuned PPO config (configs/train/tuned/ppo_QuantizedElectromechRL-v0.yaml,
+# A grid of the tuned PPO config (configs/train/tuned/ppo_QuantizedElectromechRL-v0.yaml,
 # study ppo_rl_v0_i12 in results/rl/tune/ppo_RL-v0: 20 trials of 320k env steps, best 188.3 at
 # trial 13 against 117.0 for the shipped configs/train/ppo.yaml at the same seed and step):
 # PPO from scratch (the tuned action scale, 10000 rad/s^3 = 67 % of the supply) and residual on

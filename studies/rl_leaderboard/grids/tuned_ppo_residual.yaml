@@ -1,5 +1,5 @@
-# Issue 12 items 2 and 5 (target 2): PPO residual on the tuned controller with the item-1 tuned
-# config (configs/train/tuned/ppo_residual_tuned_QuantizedElectromechRL-v0.yaml: study
+# The residual-IAE target: PPO residual on the tuned controller with its config tuned by studies/rl_tuning
+# (configs/train/tuned/ppo_residual_tuned_QuantizedElectromechRL-v0.yaml: study
 # ppo_res_tuned_rl_v0_i12 in results/rl/tune/ppo_res_tuned_RL-v0, best 102.9 at its 20th and last
 # trial, the first to leave the current limit: std 0.86 at start instead of 0.2, lr 5e-4, gamma
 # 0.98; every shipped-config point of the verdict grid stayed at -4430). 5 seeds, 2M env steps,

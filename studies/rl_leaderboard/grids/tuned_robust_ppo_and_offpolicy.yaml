@@ -1,8 +1,8 @@
-# Issue 12 items 1-2, session 5: grids of the tuned configs that had none.
+# Grids of the configs tuned by studies/rl_tuning that had none.
 #  - PPO from scratch on -Robust-v0 with the config tuned on Robust-v0 itself
 #    (configs/train/tuned/ppo_QuantizedElectromechRL-Robust-v0.yaml, study ppo_rl_robust_v0_i12,
 #    `bash studies/rl_tuning/run.sh ppo_robust`: 186.9 against the shipped config's -64.4 at 320k);
-#    target 3. The RL-v0-tuned config transferred badly (verdict_tuned's Robust row).
+#    for the Robust-v0 target. The RL-v0-tuned config transferred badly (verdict_tuned's Robust row).
 #  - SAC and TD3 from scratch on RL-v0 with their tuned configs (studies sac_rl_v0_i12 trial 0,
 #    178.5 against -1252.7 at 60k, and td3_rl_v0_i12 trial 4, 120.6 against -4408.2), each with its
 #    tuned action scale, rollout (train_freq, gradient_steps) and 8 envs.
