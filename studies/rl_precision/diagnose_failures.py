@@ -1,9 +1,9 @@
-"""Target 1: why the precise policy's Monte Carlo episodes from large starts fail.
+"""The precision target: why the precise policy's Monte Carlo episodes from large starts fail.
 
     python studies/rl_precision/diagnose_failures.py   # -> results/rl/precision/failures.md
 
 Replays the best model of results/rl/precision/RL-v0/ppo_s2 (results/rl/best/QuantizedElectromechRL-v0
-at the end of session 4) on RL-v0 from every Monte Carlo start it did not settle (its stored
+when this script was written) on RL-v0 from every Monte Carlo start it did not settle (its stored
 Monte Carlo, ``predef montecarlo --n 1000 --seed 0``, in the folder's tables) and records, per
 episode, when it ended, which constraint ended it (RL-v0 ends an episode beyond 4.8 A or
 26.7 rad/s), the largest speed |x2| and the supply fraction |a| of the last action.
@@ -52,7 +52,7 @@ def main() -> None:
     ended = [r for _, _, r in rows]
     t_end = np.array([r["t_end"] for r in ended])
     by = {k: sum(r["ended_by"] == k for r in ended) for k in sorted({r["ended_by"] for r in ended})}
-    lines = ["# Target 1: the precise policy's Monte Carlo failures", "",
+    lines = ["# The precision target: the precise policy's Monte Carlo failures", "",
              "Made by `python studies/rl_precision/diagnose_failures.py`: the best model of "
              "`results/rl/precision/RL-v0/ppo_s2` replayed on RL-v0 from each of the "
              f"{len(rows)} of {len(x0s)} Monte Carlo starts it did not settle.", "",

@@ -1,4 +1,5 @@
-"""Target 1 per run: the Monte Carlo max |e| after T_j inside and outside the training box.
+"""The precision target per run: the Monte Carlo max |e| after T_j inside and outside the
+training box.
 
     python studies/rl_precision/summarise.py      # -> results/rl/precision/summary.md
 
@@ -45,7 +46,7 @@ def row(name: str, m: dict) -> str:
 
 
 def main() -> None:
-    lines = ["# Target 1 (worst max|e| after T_j <= 0.01 rad on 1000 starts), per run", "",
+    lines = ["# The precision target (worst max|e| after T_j <= 0.01 rad on 1000 starts), per run", "",
              "Made by `python studies/rl_precision/summarise.py` from each run's stored "
              "`montecarlo/` (1000 starts, ||x0|| log-uniform 1e-2..3). Box: the RL id's training "
              "starts, |x_i(0)| <= 1.", "",

@@ -1,4 +1,4 @@
-# Issue 12, target 1 (worst max|e| after T_j <= 0.01 rad): is the 0.03 rad of the best RL-v0
+# The precision target (worst max|e| after T_j <= 0.01 rad): is the 0.03 rad of the best RL-v0
 # policies a limit of learning or of the task's reward? RL-v0's reward barely pays for precision
 # below its 0.05 rad band: a steady 0.03 rad error costs e^2 = 9e-4 per step, about 3 of a return
 # of 190 over the 35 s after T_j. Here PPO (from scratch and residual on the paper controller,

@@ -1,5 +1,5 @@
-# Target 1 by fine-tuning (train config key init_from): the precision grid's seed-2 best model
-# (results/rl/precision/RL-v0/ppo_s2, best_model.zip: max|e| after T_j 0.0049 rad on all 850
+# The precision target by fine-tuning (train config key init_from): the precision grid's seed-2
+# best model (results/rl/precision/RL-v0/ppo_s2, best_model.zip: max|e| after T_j 0.0049 rad on all 850
 # Monte Carlo starts inside U(-1, 1)^3, but its episodes from ||x0|| >= 1.29 end at the 4.8 A
 # current limit within 0.2 s: it brakes from ~11 rad/s with nearly full reverse voltage) trained
 # further on starts U(-3, 3)^3 (which cover the Monte Carlo's), at a third of its learning rate,

@@ -1,9 +1,10 @@
-# Target 1, model selection on the target itself: precision_wide's training (bit-identical: the
-# precision reward, starts U(-3, 3)^3, same seeds) with the best model chosen on 10 evaluation
-# episodes from U(-3, 3)^3 scored with the *precision* reward (band bonus within 0.01 rad), so the
-# chosen model is the one that both survives wide starts (an early end costs the steps left) and
-# holds 0.01 rad. precision_wide_select chose on RL-v0's reward (band 0.05) and got survivors at
-# 0.05 rad. `predef evaluate|montecarlo` and the report still use the official RL-v0 task.
+# The precision target, model selection on the target itself: precision_wide's training
+# (bit-identical: the precision reward, starts U(-3, 3)^3, same seeds) with the best model chosen on
+# 10 evaluation episodes from U(-3, 3)^3 scored with the *precision* reward (band bonus within 0.01
+# rad), so the chosen model is the one that both survives wide starts (an early end costs the steps
+# left) and holds 0.01 rad. precision_wide_select chose on RL-v0's reward (band 0.05) and got
+# survivors at 0.05 rad. `predef evaluate|montecarlo` and the report still use the official RL-v0
+# task.
 #   predef sweep --grid studies/rl_precision/grids/narrow_band_precise_selection.yaml
 study: precision_wide_select_precise
 out: results/rl/precision_wide_select_precise

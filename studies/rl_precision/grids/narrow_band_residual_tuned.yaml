@@ -1,4 +1,4 @@
-# Issue 12, targets 1 and 2: the residual on the tuned controller with the item-1 tuned config
+# The precision and residual-IAE targets: the residual on the tuned controller with its tuned config
 # (configs/train/tuned/ppo_residual_tuned_QuantizedElectromechRL-v0.more_trials.yaml, study
 # ppo_res_tuned_rl_v0_i12 trial 32) trained on the precision grid's reward (RL-v0's mapping with the
 # band bonus paid only within 0.01 rad; studies/rl_precision/grids/narrow_band.yaml says why) and evaluated on

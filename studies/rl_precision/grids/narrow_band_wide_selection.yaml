@@ -1,10 +1,11 @@
-# Target 1, model selection: precision_wide's training (the precision reward, starts U(-3, 3)^3)
-# with the EvalCallback's episodes drawn from U(-3, 3)^3 too (10 episodes instead of 5), so the
-# best model is the one that does best over starts like the Monte Carlo's, not only inside RL-v0's
-# U(-1, 1)^3: precision_wide's best models were chosen in-box and failed from ||x0|| >= 1.29, where
-# the learned policy brakes from ~11 rad/s with nearly full reverse voltage and the current passes
-# 4.8 A within a few steps. The evaluation reward is still RL-v0's own; `predef evaluate|montecarlo`
-# and the report use the official task (the eval starts here only choose the best model).
+# The precision target, model selection: precision_wide's training (the precision reward, starts
+# U(-3, 3)^3) with the EvalCallback's episodes drawn from U(-3, 3)^3 too (10 episodes instead of 5),
+# so the best model is the one that does best over starts like the Monte Carlo's, not only inside
+# RL-v0's U(-1, 1)^3: precision_wide's best models were chosen in-box and failed from ||x0|| >=
+# 1.29, where the learned policy brakes from ~11 rad/s with nearly full reverse voltage and the
+# current passes 4.8 A within a few steps. The evaluation reward is still RL-v0's own; `predef
+# evaluate|montecarlo` and the report use the official task (the eval starts here only choose the
+# best model).
 #   predef sweep --grid studies/rl_precision/grids/narrow_band_wide_selection.yaml
 study: precision_wide_select
 out: results/rl/precision_wide_select

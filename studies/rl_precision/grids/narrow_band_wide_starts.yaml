@@ -1,10 +1,10 @@
-# Target 1 over the Monte Carlo's whole start distribution: the precision grid's PPO from
+# The precision target over the Monte Carlo's whole start distribution: the precision grid's PPO from
 # scratch (band bonus within 0.01 rad in training, RL-v0's own reward in evaluation) with training
 # starts x(0) ~ U(-3, 3)^3 (env_overrides.x0_range), which covers the 1000 Monte Carlo starts
 # (||x0|| up to 3); evaluation episodes keep RL-v0's U(-1, 1)^3 (eval_env_overrides.x0_range).
 # The precision grid's failures were all starts outside U(-1, 1)^3 (results/rl/precision/summary.md).
 #   predef sweep --grid studies/rl_precision/grids/narrow_band_wide_starts.yaml
-# Issue 12, target 1 (worst max|e| after T_j <= 0.01 rad): is the 0.03 rad of the best RL-v0
+# The precision target (worst max|e| after T_j <= 0.01 rad): is the 0.03 rad of the best RL-v0
 # policies a limit of learning or of the task's reward? RL-v0's reward barely pays for precision
 # below its 0.05 rad band: a steady 0.03 rad error costs e^2 = 9e-4 per step, about 3 of a return
 # of 190 over the 35 s after T_j. Here PPO (from scratch and residual on the paper controller,

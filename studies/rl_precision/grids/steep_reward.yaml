@@ -1,4 +1,4 @@
-# Issue 12, target 1 (worst max|e| after T_j <= 0.01 rad on 1000 Monte Carlo starts): the
+# The precision target (worst max|e| after T_j <= 0.01 rad on 1000 Monte Carlo starts): the
 # precision grid's residual on the paper controller settles all 1000 starts, but each seed holds
 # a periodic error after T_j whose peak is the same from every start (0.024-0.047 rad for the
 # best models): the band bonus within 0.01 rad pays for the time inside the band, little for the

@@ -1,4 +1,4 @@
-# Issue 12, target 1: the precision grid's residual on the paper controller, seed 2's best model
+# The precision target: the precision grid's residual on the paper controller, seed 2's best model
 # (results/rl/precision/RL-v0/ppo_res_s2: all 1000 Monte Carlo starts settled, max|e| after T_j
 # 0.0238 rad from every start), fine-tuned (train-config key init_from) at a third of its
 # learning rate on precision_tight's reward (100 min(e^2, (0.1 rad)^2), band bonus within

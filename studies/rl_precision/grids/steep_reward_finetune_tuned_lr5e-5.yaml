@@ -2,14 +2,15 @@
 # models end 0.3-16 % of the Monte Carlo starts at a limit except seed 4's best model (1000 of
 # 1000 settled at 0.031 rad); a smaller step may keep the parent's robustness while it gains
 # precision. Otherwise the same grid (its comment follows).
-# Issue 12, targets 1 and 2: verdict_tuned_residual's seed-3 best model (the residual on the tuned
-# controller, results/rl/verdict_tuned_residual/RL-v0/ppo_res_tuned_s3: IQM IAE 98.9 % below the
-# tuned controller's, all 1000 Monte Carlo starts settled, worst max|e| after T_j 0.0498 rad, the
-# only one of its row's 5 seeds to meet target 2) fine-tuned (init_from) at a third of its tuned
-# learning rate on precision_tight's reward (studies/rl_precision/grids/steep_reward.yaml says why), as
-# precision_tight_finetune did for the residual on the paper controller; the residual on the tuned
-# controller trained on that reward from scratch ends Monte Carlo starts at a limit
-# (precision_tight_residual_tuned). Evaluated on RL-v0's own reward. 5 seeds, 1M env steps.
+# The precision and residual-IAE targets: verdict_tuned_residual's seed-3 best model (the residual
+# on the tuned controller, results/rl/verdict_tuned_residual/RL-v0/ppo_res_tuned_s3: IQM IAE 98.9 %
+# below the tuned controller's, all 1000 Monte Carlo starts settled, worst max|e| after T_j 0.0498
+# rad, the only one of its row's 5 seeds to meet the residual-IAE target) fine-tuned (init_from) at
+# a third of its tuned learning rate on precision_tight's reward
+# (studies/rl_precision/grids/steep_reward.yaml says why), as precision_tight_finetune did for the
+# residual on the paper controller; the residual on the tuned controller trained on that reward from
+# scratch ends Monte Carlo starts at a limit (precision_tight_residual_tuned). Evaluated on RL-v0's
+# own reward. 5 seeds, 1M env steps.
 # Rows "ppo_res_tuned (precision_tight_finetune_tuned_slow)".
 #   bash studies/rl_precision/run.sh steep_reward_finetune_tuned_lr5e-5   (one per core)
 study: precision_tight_finetune_tuned_slow

@@ -1,8 +1,8 @@
-# Issue 12, target 1: precision_tight with a patient plateau rule. There the rule (no better
+# The precision target: precision_tight with a patient plateau rule. There the rule (no better
 # evaluation for a fifth of the 2M budget) stopped seeds 2 and 4 at 480k env steps, flat at the
 # bottom (best evaluation returns -1393, -1479) before they had started to learn, while seeds 0, 1
-# and 3 ran to 2M and met target 1. Here eval.plateau_min_steps: 1000000 holds the stop back for
-# the first half of the budget; everything else is precision_tight's (its comment says why the
+# and 3 ran to 2M and met the precision target. Here eval.plateau_min_steps: 1000000 holds the stop
+# back for the first half of the budget; everything else is precision_tight's (its comment says why the
 # reward). Seeds 2 and 4 first (precision_tight's seeds 0, 1, 3 never met the rule before 1M, so
 # they would rerun bit for bit), then five new seeds 5-9: how often a seed learns at all.
 # Rows "ppo_res (precision_tight_patient)".

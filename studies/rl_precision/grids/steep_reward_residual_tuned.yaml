@@ -1,10 +1,10 @@
-# Issue 12, targets 1 and 2: the residual on the tuned controller (verdict_tuned_residual's config,
-# configs/train/tuned/ppo_residual_tuned_QuantizedElectromechRL-v0.yaml, study trial 19) trained on
+# The precision and residual-IAE targets: the residual on the tuned controller (verdict_tuned_residual's
+# config, configs/train/tuned/ppo_residual_tuned_QuantizedElectromechRL-v0.yaml, study trial 19) trained on
 # precision_tight's reward (100 min(e^2, (0.1 rad)^2), band bonus within 0.005 rad;
 # studies/rl_precision/grids/steep_reward.yaml says why) and evaluated on RL-v0's own reward.
-# verdict_tuned_residual's seed-3 best model meets target 2 with a worst max|e| after T_j of
-# 0.0498 rad, inside the 0.05 rad band by 0.0002; its other four seeds hold 0.052-0.063 rad and
-# settle none. 5 seeds, 2M env steps, the verdict grid's evaluation and plateau rule.
+# verdict_tuned_residual's seed-3 best model meets the residual-IAE target with a worst max|e| after
+# T_j of 0.0498 rad, inside the 0.05 rad band by 0.0002; its other four seeds hold 0.052-0.063 rad
+# and settle none. 5 seeds, 2M env steps, the verdict grid's evaluation and plateau rule.
 # Rows "ppo_res_tuned (precision_tight_residual_tuned)".
 #   bash studies/rl_precision/run.sh steep_reward_residual_tuned   (one per core)
 study: precision_tight_residual_tuned
