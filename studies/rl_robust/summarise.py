@@ -1,11 +1,12 @@
-"""Target 3, paired: each Robust-v0 learned model's normalised score against the oracle's on the
-same 20 evaluation episodes (``predef evaluate`` 20 episodes, seed 0, as the report stores them).
+"""The Robust-v0 target, paired: each Robust-v0 learned model's normalised score against the
+oracle's on the same 20 evaluation episodes (``predef evaluate`` 20 episodes, seed 0, as the report
+stores them).
 
     python studies/rl_robust/summarise.py   # -> results/rl/robust_oracle_residual/paired.md
 
 Per model: its IQM, the episodes it scores above the oracle, the median per-episode difference
 and a 95 % bootstrap interval of that median (episodes resampled, 2000 times, seed 0), for the
-residuals on the oracle (robust_oracle_residual, _gentle, _tight) and target 3's
+residuals on the oracle (robust_oracle_residual, _gentle, _tight) and the Robust-v0 target's
 best from-scratch run (robust_tight ppo_s0).
 """
 

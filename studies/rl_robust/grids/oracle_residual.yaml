@@ -1,4 +1,4 @@
-# Issue 12, target 3 (Robust-v0: the best learned IQM normalised score above every analytic
+# The Robust-v0 target (the best learned IQM normalised score above every analytic
 # controller's): PPO from scratch ties the model oracle there (robust_tight seed 0: 101.71
 # [101.27, 101.93] against 101.49 [100.67, 101.87]). The oracle is exact feedback linearisation of
 # the nominal model (configs/controller/oracle.yaml); on Robust-v0 the plant's parameters are drawn

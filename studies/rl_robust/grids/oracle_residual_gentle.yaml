@@ -1,4 +1,4 @@
-# Issue 12, target 3: robust_oracle_residual with a gentler residual. There (residual scale
+# The Robust-v0 target: robust_oracle_residual with a gentler residual. There (residual scale
 # 8000 rad/s^3 = 54 % of the supply, std 0.2, lr 3e-4) seed 0's evaluations rose from the
 # oracle's level to 185.4 at 80k env steps and then collapsed to -950..-3000 (episodes ended at a
 # limit) by 300k. Here the residual has a quarter of the authority (2000 rad/s^3, 13 % of the

@@ -1,4 +1,4 @@
-# Issue 12, target 3: robust_oracle_residual (PPO residual on the model oracle on Robust-v0) trained
+# The Robust-v0 target: robust_oracle_residual (PPO residual on the model oracle on Robust-v0) trained
 # on precision_tight's steep reward (100 min(e^2, (0.1 rad)^2), band bonus within 0.005 rad;
 # studies/rl_precision/grids/steep_reward.yaml says why) and evaluated on Robust-v0's own reward
 # (eval_env_overrides.reward), as robust_tight did for PPO from scratch. There, on Robust-v0's own

@@ -1,4 +1,4 @@
-# Issue 12, target 3 (on -Robust-v0 the best learned policy's IQM normalised score above every
+# The Robust-v0 target (on -Robust-v0 the best learned policy's IQM normalised score above every
 # analytic controller's; the oracle's is 101.5): verdict_tuned's Robust block (PPO from scratch
 # with the RL-v0-tuned config, configs/train/tuned/ppo_QuantizedElectromechRL-v0.yaml) chose its
 # best models on 5 evaluation episodes, whose mean is dominated by the episodes that end at a

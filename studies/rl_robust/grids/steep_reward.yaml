@@ -1,4 +1,4 @@
-# Issue 12, target 3 (Robust-v0: the best learned IQM normalised score above every analytic
+# The Robust-v0 target (the best learned IQM normalised score above every analytic
 # controller's): verdict_tuned2's PPO on Robust-v0 ties the model oracle (seed 0's best model
 # 101.53 [101.03, 101.83] against 101.49 [100.67, 101.87]). Here it trains on precision_tight's
 # reward (100 min(e^2, (0.1 rad)^2), band bonus within 0.005 rad; studies/rl_precision/grids/steep_reward.yaml
