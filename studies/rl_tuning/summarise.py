@@ -1,4 +1,4 @@
-"""Summarise the issue-12 tune studies (studies/rl_tuning/run.sh) into results/rl/tune/summary.md.
+"""Summarise the `predef tune` studies (studies/rl_tuning/run.sh) into results/rl/tune/summary.md.
 
     python studies/rl_tuning/summarise.py
 
@@ -49,7 +49,7 @@ def shipped_value(name: str, budget: int, task: str = "RL-v0") -> float | None:
 
 
 def main() -> None:
-    lines = ["# Issue 12 item 1: the tune studies on QuantizedElectromechRL-v0 (and one on -Robust-v0)", "",
+    lines = ["# The `predef tune` studies on QuantizedElectromechRL-v0 (and one on -Robust-v0)", "",
              "Made by `python studies/rl_tuning/summarise.py` from the studies that "
              "`bash studies/rl_tuning/run.sh` ran (value: mean return of the "
              "last evaluation, 5 episodes, seed 0; on RL-v0 the oracle's reference return is 191.9, "
