@@ -1,6 +1,6 @@
-"""Search for a tuned parameter set of the Zhang & Yu controller (issue 3, item 4).
+"""Search for a tuned parameter set of the Zhang & Yu controller.
 
-Target (issue 3): on the ``dawson1994`` plant at dt = 0.01 s with the hysteresis quantizer
+Target: on the ``dawson1994`` plant at dt = 0.01 s with the hysteresis quantizer
 on, from every start state of a wide set (||x0|| log-uniform on [1e-2, 3], random
 directions, eta_hat0 ~ U(0, 5) per component: the distribution of ``predef montecarlo``,
 :func:`start_states`) the tracking error |e| = |x1 - sin t| is inside 0.05 rad from the

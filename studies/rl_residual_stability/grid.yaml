@@ -1,6 +1,6 @@
-# Issue 12 item 3: what stops a SAC residual on the paper controller from spinning the link away
-# (docs/RL_RESULTS.md, issue 5: seeds whose final models had IAE 270-926 rad s on the nominal
-# dawson1994 run config at 8k steps). One block per variant, 5 seeds each, issue 5's budget
+# What stops a SAC residual on the paper controller from spinning the link away (docs/RL_RESULTS.md,
+# the first comparison: seeds whose final models had IAE 270-926 rad s on the nominal dawson1994
+# run config at 8k steps). One block per variant, 5 seeds each, the first comparison's budget
 # (8000 env steps, an evaluation every 2000):
 #   base        configs/train/sac.yaml as shipped (nominal plant, u_max 1e6 rad/s^3)
 #   v24         the 24 V supply (configs/train/dawson1994_v24.yaml): the env clips u

@@ -1,4 +1,4 @@
-"""Summary of the residual-stability ablation (issue 12 item 3; studies/rl_residual_stability/grid.yaml).
+"""Summary of the residual-stability ablation (studies/rl_residual_stability/grid.yaml).
 
 For every finished run ``results/rl/residual_ablation/<variant>/sac_res_s<seed>`` (the folder's
 gathered tables, :mod:`agents.experiments.stored_runs`, or its files) it evaluates the

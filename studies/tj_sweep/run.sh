@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# T_j sweeps of docs/REPRODUCTION.md section 4 (issue 13): the paper's constants and the tuned
-# set on both plant presets, p held and p*T_j held, at dt = 0.01 s (n = 200 start states, 40 s
-# horizon) and dt = 1e-3 s (n = 32, horizon T_j + 10 s). About 15 min of one idle core (it took 40 min on the shared
-# 2-core machine, in three processes).
+# T_j sweeps of docs/REPRODUCTION.md section 4 (is T_j a settling-time setting?): the paper's
+# constants and the tuned set on both plant presets, p held and p*T_j held, at dt = 0.01 s (n = 200
+# start states, 40 s horizon) and dt = 1e-3 s (n = 32, horizon T_j + 10 s). About 15 min of one
+# idle core (it took 40 min on the shared 2-core machine, in three processes).
 # Usage (repository root): bash studies/tj_sweep/run.sh
 set -euo pipefail
 export OMP_NUM_THREADS=1
