@@ -1,6 +1,7 @@
 """The README is a landing page: short, its layout section names exactly the tracked top-level
-folders, its test command is the one CI runs, and nothing a user reads refers to the project's
-own bookkeeping (issue, session or target numbers)."""
+folders, its test command is the one CI runs, and nothing a user reads (README, docs/, the
+studies/ and configs/ text files) refers to the project's own bookkeeping (issue, session or
+target numbers)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,10 @@ from agents.paths import PROJECT_ROOT as ROOT
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 # wording that only makes sense to someone who read the tracker: say what is measured instead
 BOOKKEEPING = re.compile(r"\b(issues?|sessions?|targets?|items?)[ -]#?\d+", re.IGNORECASE)
+# in studies/ and configs/ a work session is bookkeeping with or without its number
+SESSION = re.compile(r"\bsessions?\b", re.IGNORECASE)
+# data and binaries: their text is measured output, not wording
+NOT_TEXT = (".csv", ".json", ".gz", ".zip", ".pkl")
 
 
 def _section(title: str) -> str:
@@ -22,12 +27,17 @@ def _section(title: str) -> str:
     return m.group(1)
 
 
-def _tracked_top_level_folders() -> set[str]:
+def _tracked(*paths: str) -> list[str]:
     try:
-        out = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+        out = subprocess.run(["git", "ls-files", "-z", "--", *paths], cwd=ROOT, capture_output=True,
+                             text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout")
-    return {line.split("/", 1)[0] for line in out.splitlines() if "/" in line} - {""}
+    return [line for line in out.split("\0") if line]
+
+
+def _tracked_top_level_folders() -> set[str]:
+    return {line.split("/", 1)[0] for line in _tracked() if "/" in line} - {""}
 
 
 def test_readme_is_short():
@@ -53,3 +63,17 @@ def test_no_bookkeeping_wording(path: str):
     text = (ROOT / path).read_text(encoding="utf-8")
     hits = [m.group(0) for m in BOOKKEEPING.finditer(text)]
     assert not hits, f"{path}: {hits[:5]}"
+
+
+def test_studies_and_configs_have_no_bookkeeping_wording():
+    # grid comments, scripts and study READMEs say what a grid or target asks, not which issue,
+    # item or work session it came from
+    hits = {}
+    for path in _tracked("studies", "configs"):
+        if path.endswith(NOT_TEXT) or not (ROOT / path).is_file():
+            continue
+        text = (ROOT / path).read_text(encoding="utf-8")
+        found = [m.group(0) for pattern in (BOOKKEEPING, SESSION) for m in pattern.finditer(text)]
+        if found:
+            hits[path] = found[:5]
+    assert hits == {}, hits
