@@ -73,3 +73,15 @@ def test_results_hold_data_only_within_budget():
     assert len(files) <= MAX_RESULTS_FILES, f"{len(files)} files under results/"
     megabytes = sum((PROJECT_ROOT / f).stat().st_size for f in files) / 1e6
     assert megabytes <= MAX_RESULTS_MB, f"results/ holds {megabytes:.1f} MB"
+
+
+def test_the_citation_file_names_this_version_and_the_paper():
+    import yaml
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+
+    cff = yaml.safe_load((PROJECT_ROOT / "CITATION.cff").read_text())
+    project = tomllib.loads((PROJECT_ROOT / "pyproject.toml").read_text())["project"]
+    assert cff["cff-version"] == "1.2.0" and cff["version"] == project["version"]
+    assert cff["license"] == project["license"]["text"] and (PROJECT_ROOT / "LICENSE").is_file()
+    assert [r["doi"] for r in cff["references"]] == ["10.3390/act13090366"]  # Zhang & Yu 2024
