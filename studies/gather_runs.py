@@ -1,4 +1,4 @@
-"""Fold the per-model files of results folders into their tables (agents.experiments.stored_runs).
+"""Fold the per-model files of results folders into their tables (agents.experiments.gather_runs).
 
     python studies/gather_runs.py results/rl/NAME [...] [--delete]
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from agents.experiments.stored_runs import gather
+from agents.experiments.gather_runs import gather
 from agents.paths import rel_path
 
 

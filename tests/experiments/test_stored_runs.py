@@ -1,5 +1,6 @@
-"""The gathered tables of a results folder (agents.experiments.stored_runs) hold what its
-per-model files held: the report made from them alone is the report made from the files."""
+"""The gathered tables of a results folder (written by agents.experiments.gather_runs, read by
+agents.experiments.stored_runs) hold what its per-model files held: the report made from
+them alone is the report made from the files."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.experiments import policy_runs, stored_runs
+from agents.experiments import gather_runs, policy_runs, stored_runs
 from agents.experiments import report as rep
 from agents.outputs import write_json
 from predef_env.config import ConfigError
@@ -98,7 +99,7 @@ def _report(root, name):
 
 def test_report_from_the_tables_alone_is_the_report_from_the_files(results):
     before = _report(results, "before")
-    held = stored_runs.gather(results / "sweep") + stored_runs.gather(results / "train")
+    held = gather_runs.gather(results / "sweep") + gather_runs.gather(results / "train")
     assert {f.name for f in held} >= {"episodes.csv", "summary.json", "evaluations.npz",
                                       "train_summary.json", "resolved_config.yaml"}
     for f in held:
@@ -123,7 +124,7 @@ def test_tables_give_back_the_values_of_the_files(results):
     mc = json.loads((run / "montecarlo" / "summary.json").read_text())
     with (run / "evaluation" / "episodes.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    stored_runs.gather(results / "sweep", old_roots=[str(results / "elsewhere")])
+    gather_runs.gather(results / "sweep", old_roots=[str(results / "elsewhere")])
     store = stored_runs.open_stored(results / "sweep")
     assert store.episode_rows(run) == rows and store.episode_rows("RL-v0/ppo_s1") == rows
     m = store.montecarlo("RL-v0/ppo_s1")
@@ -149,5 +150,5 @@ def test_a_summary_that_is_not_its_episodes_is_refused(results):
     data["iae"]["mean"] += 1e-9
     f.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match="iae"):
-        stored_runs.gather(results / "sweep")
+        gather_runs.gather(results / "sweep")
     assert not stored_runs.is_gathered(results / "sweep")  # nothing written
