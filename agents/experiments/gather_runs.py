@@ -47,10 +47,6 @@ from predef_env.config import ConfigError
 __all__ = ["gather", "model_dirs", "portable_value"]
 
 EVAL_DIRS, MC_DIRS = ("evaluation", "eval"), ("montecarlo", "mc")
-# files of a model folder that the tables hold (the rest, model files above all, stay)
-_GATHERED = ("train_summary.json", "resolved_config.yaml", "sweep_point.json", "command.txt",
-             "evaluations.npz")
-_SUB_FILES = {"episodes.csv", "summary.json", "start_states.npy", "timing.json"}
 _MARKERS = {"resolved_config.yaml", "train_summary.json", "model.zip", "evaluations.npz",
             "best_model.zip", "episodes.csv"}
 _MC_ARRAYS = ("settling_times", "max_abs_error_after_T")
