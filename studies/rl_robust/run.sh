@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 names=() extra=()
 while [ $# -gt 0 ]; do [ "$1" = "--" ] && { extra=("$@"); break; }; names+=("$1"); shift; done
-[ ${#names[@]} -gt 0 ] || names=(selection_20_episodes steep_reward oracle_residual oracle_residual_gentle oracle_residual_steep_reward)
+[ ${#names[@]} -gt 0 ] || names=(selection_20_episodes steep_reward oracle_residual oracle_residual_gentle oracle_residual_steep_reward mpc_residual_steep_reward)
 grids=()
 for n in "${names[@]}"; do grids+=("studies/rl_robust/grids/$n.yaml"); done
 exec bash studies/sweep_grids.sh "${grids[@]}" "${extra[@]}"
