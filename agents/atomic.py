@@ -32,6 +32,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from agents.paths import portable_path
 from predef_env.config import ConfigError
 
 __all__ = ["atomic_path", "DiskFullError", "CorruptFileError", "is_disk_full", "save_model",
@@ -141,10 +142,23 @@ def _with_suffix(path: str | os.PathLike, suffix: str) -> Path:
 
 def save_model(model: Any, path: str | os.PathLike) -> Path:
     """``model.save`` (an SB3 model zip; ``.zip`` added when ``path`` has no suffix) through
-    :func:`atomic_path`; returns the file written."""
+    :func:`atomic_path`; returns the file written.
+
+    The zip's ``data`` member records the model's ``tensorboard_log`` folder; it is written
+    as :func:`agents.paths.portable_path` gives it (project-relative inside the project), so
+    that a model trained here and committed holds no path of this machine. The model itself
+    keeps logging where it did.
+    """
     path = _with_suffix(path, ".zip")
-    with atomic_path(path) as tmp:
-        model.save(tmp)
+    tb = getattr(model, "tensorboard_log", None)
+    if isinstance(tb, str):
+        model.tensorboard_log = portable_path(tb)
+    try:
+        with atomic_path(path) as tmp:
+            model.save(tmp)
+    finally:
+        if isinstance(tb, str):
+            model.tensorboard_log = tb
     return path
 
 

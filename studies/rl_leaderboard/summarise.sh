@@ -1,6 +1,6 @@
 #!/bin/bash
 # The leaderboard (docs/LEADERBOARD.md, the report block of docs/RL_RESULTS.md with the verdicts
-# of targets.py, docs/figures/rl/) and results/rl/best/ from the stored results of the 24 grids
+# of targets.py, docs/figures/rl/) and results/rl/best/ from the stored results of the 25 grids
 # and the short runs (step 1; evaluates, once, any model whose evaluation is not stored yet),
 # then each task's best learned policy against every analytic controller on the same seeded
 # episodes (step 2: results/rl/compare_best/<task>/ table.md/.csv, error.png, control.png).
@@ -24,13 +24,15 @@ for step in $steps; do
         --results results/rl/precision_tight_finetune_tuned_slow \
         --results results/rl/precision_tight_patient --results results/rl/robust_oracle_residual \
         --results results/rl/robust_oracle_residual_gentle \
-        --results results/rl/robust_oracle_residual_tight --results results/rl/short \
+        --results results/rl/robust_oracle_residual_tight \
+        --results results/rl/robust_mpc_residual_steep_reward --results results/rl/short \
         --targets studies/rl_leaderboard/targets.py --out docs --best results/rl/best --quiet
     ;;
   compare)
     for task in QuantizedElectromechRL-v0 QuantizedElectromechRL-Robust-v0; do
         predef compare --config "configs/tasks/$task.yaml" \
-            --policies learned="results/rl/best/$task" oracle=configs/controller/oracle.yaml \
+            --policies learned="results/rl/best/$task" mpc=configs/controller/mpc.yaml \
+                oracle=configs/controller/oracle.yaml \
                 pid=configs/controller/pid.yaml tuned=configs/controller/tuned.yaml \
                 classical=configs/controller/classical.yaml paper=analytic \
             --episodes 20 --seed 0 --out "results/rl/compare_best/$task" --overwrite --quiet

@@ -265,3 +265,29 @@ def test_init_from_fine_tunes_a_finished_run(tmp_path, tiny):
     with pytest.raises(ConfigError, match="has no model.zip"):
         train("ppo", timesteps=64, out=tmp_path / "m", progress_bar=False,
               overrides=tiny("ppo", **{"init_from.run": str(tmp_path), "init_from.which": "final"}))
+
+
+def test_a_run_inside_the_project_records_no_machine_path_in_its_model_files(tiny):
+    """``--out`` given absolute inside the project (as ``predef sweep`` passes it): every zip
+    the run writes (model, best model, checkpoints) records its TensorBoard folder
+    project-relative, and the logs still go there."""
+    import shutil
+    import tempfile
+    import zipfile
+
+    from agents.learning.training import train
+
+    (ROOT / "runs").mkdir(exist_ok=True)
+    out = Path(tempfile.mkdtemp(prefix="test-portable-", dir=ROOT / "runs"))  # runs/ is ignored
+    try:
+        train("sac", residual=False, timesteps=100, seed=0, out=out, progress_bar=False,
+              overrides=tiny("sac", checkpoint_freq=50))
+        zips = [out / "model.zip", out / "best_model.zip", *(out / "checkpoints").glob("*.zip")]
+        assert len(zips) >= 3
+        for z in zips:
+            data = json.loads(zipfile.ZipFile(z).read("data"))
+            assert data["tensorboard_log"] == (out / "tb").relative_to(ROOT).as_posix(), z
+            assert str(ROOT) not in zipfile.ZipFile(z).read("data").decode(), z
+        assert list((out / "tb").rglob("events.out.tfevents.*"))
+    finally:
+        shutil.rmtree(out)

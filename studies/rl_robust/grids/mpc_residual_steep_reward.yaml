@@ -5,7 +5,10 @@
 # nominal model): the base already uses the current the oracle's drive leaves, so what is left to
 # learn is the model error of the +-30 % parameters. 3 seeds (the MPC base costs ~0.2 ms per
 # row-step in training and in each model's 1,000-start Monte Carlo), 2M env steps, plateau rule.
-# Rows "ppo_res_mpc (robust_mpc_residual_steep_reward)".
+# Rows "ppo_res_mpc (robust_mpc_residual_steep_reward)". Result (23 Dec 2026): a tie; the plateau
+# rule stopped the seeds at 440k-1.04M steps, seed 1's best model is above the MPC on 15 of 20
+# paired episodes by a median +0.003 score points (P(run > MPC) 0.75 [0.55, 0.95]; seed 2 ends one
+# episode at a limit): results/rl/robust_mpc_residual_steep_reward/paired.md.
 #   bash studies/rl_robust/run.sh mpc_residual_steep_reward   (one per core)
 study: robust_mpc_residual_steep_reward
 out: results/rl/robust_mpc_residual_steep_reward

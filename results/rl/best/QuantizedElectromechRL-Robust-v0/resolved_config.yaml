@@ -48,9 +48,9 @@ residual:
   hyperparams: {}
 init_from: null
 config_path: configs/train/ppo.yaml
-controller: configs/controller/oracle.yaml
+controller: configs/controller/mpc.yaml
 residual_agent: true
-seed: 4
+seed: 1
 timesteps: 2000000
 hyperparams_resolved:
   policy: MlpPolicy
@@ -215,19 +215,28 @@ versions:
   torch: 2.13.0+cpu
   gymnasium: 1.4.0
 controller_resolved:
-  kind: oracle
-  plant: dawson1994
-  poles:
-  - -60.0
-  - -60.0
-  - -60.0
-  discrete_poles: null
-  integral: false
-  slope_feedforward: true
+  kind: mpc
+  plant: env
+  horizon: 12
+  weights:
+  - 1.0e4
+  - 1.0
+  - 0.0001
+  input_weight: 10.0
+  terminal_cost: true
+  soft_penalty:
+  - 1.0e6
+  - 1.0e6
+  current_limit: auto
+  current_margin: 0.85
+  speed_limit: auto
+  speed_margin: 0.9
+  voltage_margin: 0.9
   quantizer_error_feedback: 1.0
   u_limit: 1.0e6
-  current_limit: auto
-  current_margin: 0.7
+  solver: daqp
+  qp_max_iter: 1000
+  screen_unconstrained: true
   dt: 0.01
 residual_resolved:
   scale: 8000.0
