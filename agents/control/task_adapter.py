@@ -41,10 +41,10 @@ def _observation_width(env: Any) -> int:
     return int(_base(env).observation_space.shape[-1])
 
 
-def check_observation(observation: Any, width: int) -> np.ndarray:
-    """``observation`` as a float array of shape (width,) or (N, width), else a ValueError
+def check_observation(observation: Any, width: int, dtype: Any = float) -> np.ndarray:
+    """``observation`` as a ``dtype`` array of shape (width,) or (N, width), else a ValueError
     that says which shape was expected (numpy's broadcast error would name neither)."""
-    obs = np.asarray(observation, dtype=float)
+    obs = np.asarray(observation, dtype=dtype)
     if obs.ndim not in (1, 2) or obs.shape[-1] != width:
         raise ValueError(f"observation must have shape ({width},) or (n, {width}) (the "
                          f"environment's observation), got {obs.shape}")

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from agents.atomic import check_zip, load_pickle
+from agents.control.task_adapter import check_observation
 from agents.learning.config import run_files
 from agents.learning.envs import eval_env_settings
 from agents.learning.model import algo_class
@@ -124,12 +125,9 @@ class LearnedPolicy:
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float32)
+        obs = check_observation(observation, self.obs_dim, np.float32)
         single = obs.ndim == 1
         obs2 = obs.reshape(1, -1) if single else obs
-        if obs2.ndim != 2 or obs2.shape[1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or (n, {self.obs_dim}) "
-                             f"(the raw environment observation), got {obs.shape}")
         u_base = None
         if self.residual:
             raw = obs if single else obs2
